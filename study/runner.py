@@ -211,27 +211,31 @@ def build_plant_and_controller(spec: TrialSpec, rng: np.random.Generator) -> tup
     desc, hw, default_substeps = _robot(robot.name)
     if robot.rigid:
         hw = hw.rigid()
-    substeps = robot.substeps or (1 if robot.rigid else default_substeps)
+    # A rigid torque-driven arm needs no sub-steps (its torque is constant over the period); a
+    # position-controlled arm keeps them: its joint loop runs at the physics rate (2 kHz), and at
+    # the 500 Hz link rate alone it is unstable in some postures.
+    substeps = robot.substeps or (1 if robot.rigid and c.kind == "impedance" else default_substeps)
+    flexible = not robot.rigid  # the rigid robot has rigid links too
     q0 = np.deg2rad(np.asarray(robot.q0_deg, dtype=float))
     model_desc = desc.perturbed(rng, hw.inertia_error_rel) if hw.inertia_error_rel > 0 else desc
     model = ControlModel(model_desc)
     plant: Plant
     controller: Controller
     if c.kind == "impedance":
-        torque = TorquePlant(desc, hw, dt, substeps, rng)
+        torque = TorquePlant(desc, hw, dt, substeps, rng, flexible_links=flexible)
         torque.ft_sensor = c.force_source == "sensor"
         plant, controller = torque, _impedance(model, c, q0, dt, rng)
     elif c.kind == "trajectory":  # the robot moves the handle itself (identification, 001 5.1)
         from study.robots.position_plant import PositionPlant
         from study.tasks.identification import trajectory_controller
 
-        plant = PositionPlant(desc, hw, dt, substeps, rng)
+        plant = PositionPlant(desc, hw, dt, substeps, rng, flexible_links=flexible)
         controller = trajectory_controller(spec, model, dt)
     else:
         from study.control.admittance import AdmittanceController, AdmittanceParams
         from study.robots.position_plant import PositionPlant
 
-        plant = PositionPlant(desc, hw, dt, substeps, rng)
+        plant = PositionPlant(desc, hw, dt, substeps, rng, flexible_links=flexible)
         controller = AdmittanceController(
             model,
             AdmittanceParams(mass_kg=_vec3(c.mass_kg), damping_ns_per_m=_vec3(c.damping_ns_per_m)),

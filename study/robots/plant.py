@@ -26,6 +26,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from study.robots.description import RobotDescription, to_mjcf
+from study.robots.equilibrium import settle_at_rest
 from study.robots.hardware import HardwareEffects
 from study.robots.kinematics import cross3
 
@@ -207,8 +208,8 @@ class ArmPlant(Plant):
         mujoco.mj_resetData(self.mj_model, self.mj_data)
         self._f_applied = np.zeros(3)
         self.mj_data.qpos[self.qadr] = q0
-        mujoco.mj_forward(self.mj_model, self.mj_data)
-        gravity = self.mj_data.qfrc_bias[self.vadr].copy()
+        # At rest: bending hinges deflected, joints holding the weight, sensors forwarded so.
+        gravity = settle_at_rest(self.mj_model, self.mj_data, self.vadr)
         self.tau_joint = gravity
         self.theta = q0 + (gravity / self.K if self.hw.elastic_joints else 0.0)
         self.dtheta = np.zeros(self.n)

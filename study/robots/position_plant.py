@@ -131,11 +131,24 @@ class PositionPlant(ArmPlant):
         self._dref[:] = 0.0
         self._update_feedforward(q0)
         self._ref[:] = q0 + self._deflection
-        # At rest the gravity torque is delivered by the feed-forward or by the integrator.
-        self._integral[:] = 0.0
-        if not self.loop.gravity_feedforward and self.Ki > 0.0:
-            self._integral[:] = gravity / (self.Kv * self.Ki)
+        self._integral[:] = self._holding_integral(q0, gravity)
         self._last_command = None
+
+    def _holding_integral(self, q0: FloatArray, gravity: FloatArray) -> FloatArray:
+        """Integrator state that makes the loop's motor torque equal the holding torque at rest.
+
+        At rest (dtheta = 0) the loop delivers tau_m = K_v [K_p (theta_ref - theta) + w_i I] +
+        g_model(q0), while the arm needs the gravity torques ``gravity`` of the plant (with the
+        links' static deflection). The integrator I delivers the difference, so the robot starts
+        in equilibrium: the whole weight when there is no gravity feed-forward, the small
+        mismatch between the rigid control model and the deflected plant otherwise. Without an
+        integral term (w_i = 0) it stays zero and the P loop settles to the mismatch.
+        """
+        if self.Ki <= 0.0:
+            return np.zeros(self.n)
+        theta = self.theta if self.hw.elastic_joints else q0  # set by ArmPlant.reset
+        residual = (gravity - self._tau_ff) / self.Kv - self.Kp * (self._ref - theta)
+        return np.asarray(residual / self.Ki)
 
     # ------------------------------------------------------------- step
     def step(self, command: FloatArray, wrench_tool: FloatArray) -> None:
