@@ -10,6 +10,7 @@ import pandas as pd
 import typer
 
 from study.studies.catalog import Catalog
+from study.studies.latin import Balance
 from study.subjects.cli import app as subjects_app
 
 app = typer.Typer(
@@ -48,14 +49,27 @@ def run(
         str | None, typer.Option("--scheduler", help="Dask scheduler address, e.g. tcp://host:8786")
     ] = None,
 ) -> None:
-    """Run a protocol (subjects x conditions x repetitions), or the pending trials of a STUDY folder."""
+    """Run a protocol (subjects x conditions x repetitions), or the pending trials of a STUDY folder.
+
+    Stop it with Ctrl-C or SIGTERM at any time: the running trials are abandoned cleanly (no
+    partial file is left, a study's go back to pending), the workers stop, and a study resumes
+    with `study run STUDY` (also after kill -9). A full disk stops it with one line (exit 2).
+    """
     if protocol.is_dir():
         _run_study(protocol, jobs, executor, scheduler)
         return
     table = _run(protocol, out, list(set_ or []), jobs, seed, cohort, rerun)
     typer.echo(f"wrote {out}/results.csv ({len(table)} trials) and {out}/trials/")
+    _echo_summary(table)
     if (table["status"] == "failed").any():
         raise typer.Exit(1)
+
+
+def _echo_summary(table: pd.DataFrame) -> None:
+    """The per-status line of a finished run (e.g. "41 completed, 4 limit (joint 6)")."""
+    from study.analysis.status import status_summary
+
+    typer.echo(f"trials: {status_summary(table)}")
 
 
 def _run(
@@ -67,10 +81,11 @@ def _run(
     cohort: Path | None,
     rerun: bool = False,
 ) -> pd.DataFrame:
-    """Load, validate and run a protocol with a progress bar; exit 2 on bad input."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
+    """Load, validate and run a protocol with a progress display; exit 2 on bad input or a full
+    disk, 128 + the signal's number when stopped by SIGTERM or Ctrl-C."""
+    from study.faults import RunInterrupted, stop_signals
     from study.protocols import ProtocolError, load_protocol
+    from study.run_progress import RunProgress
     from study.runner import RunError, resolve_cohort, run_protocol, sample_subjects, trials
     from study.subjects.errors import SubjectError
 
@@ -84,21 +99,29 @@ def _run(
     except (ProtocolError, RunError, SubjectError) as exc:
         _fail(str(exc))
         raise  # unreachable: _fail exits
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with Progress(*columns, transient=False, redirect_stdout=False) as bar:
-        job = bar.add_task(f"{proto.meta.name}", total=total)
-
-        def progress(row: dict[str, object]) -> None:
-            status = "" if row["status"] == "completed" else f" [{row['status']}: {row['reason']}]"
-            bar.update(job, advance=1, description=f"{proto.meta.name}: {row['trial_id']}{status}")
-
+    shown = RunProgress(proto.meta.name, sys.stderr)
+    with stop_signals():
         try:
+            shown.start(total)
             return run_protocol(
-                proto, out, overrides, jobs=jobs, progress=progress, cohort=cohort, rerun=rerun
+                proto, out, overrides, jobs=jobs, progress=shown.advance, cohort=cohort, rerun=rerun
             )
         except (RunError, SubjectError) as exc:
+            shown.close()
             _fail(str(exc))
             raise
+        except RunInterrupted as exc:
+            shown.close()
+            typer.echo(
+                f"stopped by {exc.signal_name}: {shown.finished} of {total} trials had finished and keep "
+                f"their files in {out}/trials; the running ones were abandoned (no partial file left); "
+                "results.csv is written by a complete run only: run again into a new --out folder, or "
+                "plan a study (`study plan`), which resumes",
+                err=True,
+            )
+            raise typer.Exit(exc.exit_code) from None
+        finally:
+            shown.close()
 
 
 DEMO_OVERRIDES = ("subjects.n=3", "subjects.training_repetitions=0", "protocol.repetitions=1")
@@ -133,10 +156,14 @@ def demo(
             means = done.groupby("condition", sort=False)[cols[3:]].mean()
             typer.echo("\nmeans over subjects (completed trials):")
             typer.echo(means.to_string())
+    _echo_summary(table)
     typer.echo(f"\nwrote {out}/results.csv, {out}/trials/ and {out}/manifest.json")
 
 
 def _run_study(folder: Path, jobs: int, executor: str, scheduler: str | None) -> None:
+    """Run a study's pending trials; on SIGTERM / Ctrl-C stop cleanly and say how to resume."""
+    from study.faults import RunInterrupted, stop_signals
+    from study.run_progress import RunProgress
     from study.studies.executors import DaskExecutor, Executor, InlineExecutor, LocalExecutor
     from study.studies.folder import StudyError, run_study
     from study.studies.lock import StudyBusyError
@@ -151,16 +178,38 @@ def _run_study(folder: Path, jobs: int, executor: str, scheduler: str | None) ->
     else:
         _fail(f"--executor {executor!r} is not one of: local, dask")
         return
-    try:
-        table = run_study(
-            folder,
-            progress=lambda row: typer.echo(f"{row['trial_id']}: {row['status']}", err=True),
-            executor=pool,
-        )
-    except (StudyError, StudyBusyError) as exc:
-        _fail(str(exc))
-        return
+    shown = RunProgress(str(folder), sys.stderr)
+    with stop_signals():
+        try:
+            table = run_study(folder, progress=shown.advance, executor=pool, on_start=shown.start)
+        except (StudyError, StudyBusyError) as exc:
+            shown.close()
+            _fail(str(exc))
+            return
+        except RunInterrupted as exc:
+            shown.close()
+            typer.echo(f"stopped by {exc.signal_name}: {_study_counts(folder)}", err=True)
+            raise typer.Exit(exc.exit_code) from None
+        finally:
+            shown.close()
     typer.echo(f"{folder}: {len(table)} trials finished; results in {folder}/results.csv")
+    _echo_summary(table)
+
+
+def _study_counts(folder: Path) -> str:
+    """``12 of 45 trials done and kept; ... resume with `study run STUDY```, after a stop."""
+    from study.studies.catalog import FINISHED
+
+    cat = Catalog.open(folder / "catalog.sqlite")
+    try:
+        counts = cat.counts()
+    finally:
+        cat.close()
+    done = sum(n for s, n in counts.items() if s in FINISHED)
+    return (
+        f"{done} of {sum(counts.values())} trials done and kept; the running ones were abandoned "
+        f"(back to pending, partial logs removed); resume with `study run {folder}`"
+    )
 
 
 @app.command()
@@ -176,15 +225,20 @@ def plan(
     analysis_plan: Annotated[
         Path | None, typer.Option("--plan", help="Analysis plan (default: analysis/<protocol>.toml)")
     ] = None,
+    set_: Annotated[
+        list[str] | None,
+        typer.Option("--set", help="Override a protocol field: KEY=VALUE (dotted key), repeatable; frozen"),
+    ] = None,
 ) -> None:
     """Plan a study: frozen protocol and cohort, subjects, counterbalanced blinded schedule, catalog."""
     from study.protocols import ProtocolError
     from study.runner import RunError
     from study.studies.folder import StudyError, plan_study
+    from study.subjects.errors import SubjectError
 
     try:
-        folder = plan_study(protocol, out, cohort, seed, analysis_plan)
-    except (StudyError, ProtocolError, RunError) as exc:
+        folder = plan_study(protocol, out, cohort, seed, analysis_plan, list(set_ or []))
+    except (StudyError, ProtocolError, RunError, SubjectError) as exc:
         _fail(str(exc))
         return
     typer.echo(f"planned {folder}: run it with `study run {folder}`")
@@ -194,11 +248,20 @@ def plan(
 def schedule(
     study: Annotated[Path, typer.Argument(help="Study folder")],
     csv: Annotated[Path | None, typer.Option("--csv", help="Export the run sheet to this CSV")] = None,
+    show_balance: Annotated[
+        bool, typer.Option("--balance", help="How balanced the enrolled subjects' condition orders are")
+    ] = False,
 ) -> None:
-    """Print the run sheet per session (blinded condition codes)."""
+    """Print the run sheet per session (blinded condition codes), or its counterbalancing."""
+    from study.studies.enrolment import balance_of
+
     cat = _catalog(study)
     rows = pd.DataFrame([t.__dict__ for t in cat.trials()])
+    balance = balance_of(cat)
     cat.close()
+    if show_balance:
+        typer.echo(_balance_text(balance))
+        return
     planned = pd.read_csv(study / "schedule.csv")[["trial_id", "break_before_s"]]
     rows = rows.merge(planned, on="trial_id", how="left")
     cols = ["session_id", "ordinal", "trial_id", "condition_code", "block", "repetition", "training"]
@@ -212,24 +275,66 @@ def schedule(
         typer.echo(group.drop(columns="session_id").to_string(index=False))
 
 
+def _balance_text(b: Balance) -> str:
+    """The balance report: counts per position, carry-over counts, and the verdict."""
+    labels = sorted(b.positions, key=lambda c: (len(c), c))
+    width = len(next(iter(b.positions.values()), []))
+    positions = pd.DataFrame(
+        [b.positions[c] for c in labels], index=labels, columns=[f"block {i + 1}" for i in range(width)]
+    )
+    after = pd.DataFrame(
+        [[b.carryover.get((a, c), 0) if a != c else "-" for c in labels] for a in labels],
+        index=[f"{a} then" for a in labels],
+        columns=labels,
+    )
+    verdict = (
+        f"{b.n_subjects} enrolled = {b.n_subjects // b.n_rows} full pass(es) of the {b.n_rows}-row square"
+        if b.complete
+        else f"{b.n_subjects} enrolled is not a multiple of the square's {b.n_rows} rows: "
+        f"{b.missing} more enrolment(s) complete the next full pass"
+    )
+    return "\n".join(
+        [
+            f"enrolled subjects: {b.n_subjects}; balanced Latin square (Williams): {b.n_rows} rows",
+            "",
+            "subjects with each condition code in each block position:",
+            positions.to_string(),
+            "",
+            "first-order carry-over (row: earlier block, column: the block right after it):",
+            after.to_string(),
+            "",
+            f"positions balanced: {'yes' if b.positions_balanced else 'no'}; "
+            f"carry-over balanced: {'yes' if b.carryover_balanced else 'no'}",
+            verdict,
+        ]
+    )
+
+
 @app.command()
 def status(
     study: Annotated[Path, typer.Argument(help="Study folder")],
     as_json: Annotated[bool, typer.Option("--json", help="Machine-readable output")] = False,
 ) -> None:
-    """Progress per session and condition code."""
+    """Progress per session and condition code (integer trial counts) and the totals."""
     import json
 
+    from study.studies.catalog import STATUSES
+    from study.studies.progress import progress
+
     cat = _catalog(study)
-    progress = pd.DataFrame(cat.progress(), columns=["session", "condition", "status", "trials"])
+    summary = progress(cat.progress())
     cat.close()
+    records = [c.__dict__ for c in summary.counts]
     if as_json:
-        typer.echo(json.dumps(progress.to_dict(orient="records")))
+        typer.echo(json.dumps({"progress": records, "totals": summary.totals()}))
         return
-    table = progress.pivot_table(
-        index=["session", "condition"], columns="status", values="trials", fill_value=0
-    )
-    typer.echo(table.to_string())
+    frame = pd.DataFrame(records, columns=["session", "condition", "status", "trials"])
+    table = frame.pivot(index=["session", "condition"], columns="status", values="trials")
+    order = [s for s in STATUSES if s in table.columns]
+    table = table[[*order, *sorted(set(table.columns) - set(order))]].fillna(0).astype(int)
+    table.columns.name = None
+    typer.echo(table.to_string(sparsify=False))
+    typer.echo(summary.line())
 
 
 @subjects_app.command("add")
@@ -240,19 +345,25 @@ def subjects_add(
     height_m: Annotated[float, typer.Option("--height-m", help="Height [m]")],
     handedness: Annotated[str, typer.Option("--handedness", help="right, left or ambidextrous")],
 ) -> None:
-    """Register a real participant under a pseudonym (personal data only in participants.json)."""
-    from study.studies.registry import add_participant
+    """Register a real participant under a pseudonym (personal data only in participants.json) and
+    schedule their session at the next row of the study's Latin square; prints the pseudonym."""
+    from study.studies.enrolment import enrol_participant
+    from study.studies.folder import StudyError
+    from study.studies.lock import StudyBusyError
 
-    cat = _catalog(study)
     try:
-        pseudonym = add_participant(study, name, age, height_m, handedness)
-        cat.add_subject(pseudonym, "participant", {})  # no personal data in the catalog
-    except ValueError as exc:
+        enrolled = enrol_participant(study, name, age, height_m, handedness)
+    except (ValueError, StudyError, StudyBusyError) as exc:
         _fail(str(exc))
         return
-    finally:
-        cat.close()
-    typer.echo(pseudonym)
+    typer.echo(enrolled.pseudonym)  # alone on stdout, for scripts
+    e = enrolled
+    typer.echo(
+        f"{e.pseudonym}: session {e.session_id}, row {e.row} of the {e.n_rows}-row Latin square "
+        f"(enrolled subject {e.subject_index + 1}), {e.n_trials} trials scheduled; "
+        f"run them with `study run {study}`",
+        err=True,
+    )
 
 
 @subjects_app.command("export-key")
@@ -330,22 +441,22 @@ def power(
     alpha: Annotated[float, typer.Option("--alpha", help="Significance level")] = 0.05,
 ) -> None:
     """Effect size from a pilot and the number of subjects a study needs to detect it."""
-    from study.analysis.power import required_n
+    from study.analysis.power import pilot_comparison, required_n
     from study.analysis.report import ReportError, load_results
-    from study.analysis.tables import samples
-    from study.analysis.ttests import compare as t_compare
 
     names = [c.strip() for c in compare.split(",")]
     if len(names) != 2:
         _fail(f"--compare needs two conditions A,B, got {compare!r}")
     try:
         results, _, _ = load_results(folder)
-        xa, xb = (samples(results, n, metric, "subject") for n in names)
-        pilot = t_compare(xa.to_numpy(), xb.to_numpy(), "student", alpha)
+        run = pilot_comparison(results, metric, names[0], names[1], alpha)
+        pilot = run.comparison
         est = required_n(pilot.effect, alpha, target)
     except (ReportError, KeyError, ValueError) as exc:
         _fail(str(exc).strip("'\""))
         return
+    left = ", ".join(f"{c} {run.n_left_out[c]} of {run.n_measured[c]}" for c in names)
+    typer.echo(f"completed measured trials only; left out (not completed or no value): {left}")
     typer.echo(
         f"pilot: {names[0]} {pilot.mean_a:.4g} vs {names[1]} {pilot.mean_b:.4g} ({metric}, {pilot.n_a} and "
         f"{pilot.n_b} subjects), Hedges' g = {pilot.effect:.3f} "

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
+from scipy import stats
 from typer.testing import CliRunner
 
 from study.cli import app
@@ -15,7 +17,19 @@ ROOT = Path(__file__).resolve().parent.parent
 runner = CliRunner()
 
 
-def _writing_results(folder: Path) -> None:
+#: Trials of `_writing_results` stopped before their end: (status, reason, time_s, length_error_m);
+#: values far from the completed ones, so any of them in a statistic moves it.
+STOPPED = {
+    "S0-var-r0": ("limit", "joint limit: joint 6 at 120.4 deg", 30.0, 0.09),
+    "S1-lconst-r0": ("unstable", "vibration index 9.12 > 8.0 for 0.3 s", 4.0, 0.2),
+    "S1-lconst-r1": ("timeout", "", 45.0, np.nan),
+    "S3-hconst-r1": ("failed", "ValueError: bad posture", np.nan, np.nan),
+}
+
+
+def _writing_results(folder: Path, stopped: bool = False) -> pd.DataFrame:
+    """Five subjects x three conditions x two measured trials (and, with ``stopped``, the trials
+    of `STOPPED` cut short: S1 has no completed lconst trial)."""
     rng = np.random.default_rng(1)
     rows = []
     for s in range(5):
@@ -34,9 +48,15 @@ def _writing_results(folder: Path) -> None:
                 row["time_s"] = mu_t + rng.normal(0, 0.5)
                 row["length_error_m"] = mu_e + rng.normal(0, 0.003)
                 row["mean_force_n"] = f + rng.normal(0, 0.2)
+                row["status"], row["reason"] = "completed", ""
+                if stopped and row["trial_id"] in STOPPED:
+                    status, reason, t, e = STOPPED[str(row["trial_id"])]
+                    row.update(status=status, reason=reason, time_s=t, length_error_m=e, mean_force_n=40.0)
                 rows.append(row)
     folder.mkdir()
-    pd.DataFrame(rows).to_csv(folder / "results.csv", index=False)
+    table = pd.DataFrame(rows)
+    table.to_csv(folder / "results.csv", index=False)
+    return table
 
 
 def test_report_of_a_run_folder(tmp_path: Path) -> None:
@@ -53,6 +73,43 @@ def test_report_of_a_run_folder(tmp_path: Path) -> None:
     row = tt[(tt["a"] == "var") & (tt["b"] == "hconst") & (tt["metric"] == "time_s")].iloc[0]
     assert row["h"] == 1 and row["mean_a"] < row["mean_b"]
     assert "data:image/png;base64," in (out / "report.html").read_text()
+
+
+def test_report_statistics_are_scipys_on_the_completed_trials_and_say_what_was_left_out(
+    tmp_path: Path,
+) -> None:
+    run = tmp_path / "run"
+    table = _writing_results(run, stopped=True)
+    result = runner.invoke(app, ["report", str(run), "--plan", str(ROOT / "analysis" / "writing-task.toml")])
+    assert result.exit_code == 0, result.output
+    out = run / "report"
+    tt = pd.read_csv(out / "ttests.csv")
+    done = table[(table["status"] == "completed") & ~table["training"]]
+    means = {c: done[done["condition"] == c].groupby("subject")[["time_s", "length_error_m"]].mean()
+             for c in ("var", "hconst", "lconst")}  # fmt: skip
+    for _, row in tt.iterrows():
+        ref = stats.ttest_ind(means[row["a"]][row["metric"]], means[row["b"]][row["metric"]])  # MATLAB ttest2
+        assert row["p"] == pytest.approx(ref.pvalue, rel=1e-5), (row["a"], row["b"], row["metric"])
+        assert row["n_a"] == len(means[row["a"]]) and row["n_b"] == len(means[row["b"]])
+    assert set(tt[tt["b"] == "lconst"]["n_b"]) == {4}  # S1 has no completed lconst trial
+    md = (out / "report.md").read_text()
+    page = (out / "report.html").read_text()
+    left = pd.read_csv(out / "left_out.csv").set_index("trial_id")
+    assert set(left.index) == set(STOPPED)
+    for trial, (status, _, _, _) in STOPPED.items():
+        assert left.loc[trial, "status"] == status
+        assert f"| {trial} |" in md and f"<td>{trial}</td>" in page  # each left-out trial listed
+    assert "joint limit: joint 6 at 120.4 deg" in md and "joint 6" in left.loc["S0-var-r0", "cause"]
+    by_status = pd.read_csv(out / "trials_by_status.csv").set_index("condition")
+    assert by_status.loc["lconst", ["completed", "unstable", "timeout", "total"]].tolist() == [8, 1, 1, 10]
+    assert by_status.loc["all", "completed"] == 26 and "26 of 30" in md
+    missing = pd.read_csv(out / "missing_subjects.csv")
+    assert missing[["subject", "condition"]].values.tolist() == [["S1", "lconst"]]
+    assert "| S1 | lconst | 2 | 1 unstable (vibration), 1 timeout |" in md  # reported, not dropped
+    assert "<td>S1</td>" in page and "1 unstable (vibration), 1 timeout" in page
+    assert "n = var 5, hconst 5, lconst 4 subjects" in md  # figure caption of fig_error_vs_time
+    assert "n = var 9, hconst 9, lconst 8 trials" in md and "n = var 9, hconst 9, lconst 8 trials" in page
+    assert "(p = " in md and "n = 5, 4)" in md  # Table I cells give their n
 
 
 def test_report_of_a_study_resolves_the_blinded_codes(tmp_path: Path) -> None:
@@ -86,15 +143,49 @@ def test_power_from_a_pilot(tmp_path: Path) -> None:
 
 
 def test_report_of_a_writing_run_draws_every_figure_from_the_logs(tmp_path: Path) -> None:
+    """A real small run in which a tight speed limit (0.2 m/s) stops some trials (the fast lconst
+    ones): the report's tests are scipy's on the completed trials, the stopped ones are listed."""
     from study.protocols import load_protocol
     from study.runner import run_protocol
 
-    over = ["subjects.n=2", "subjects.training_repetitions=0", "protocol.repetitions=1"]
+    over = [
+        "subjects.n=2",
+        "subjects.training_repetitions=0",
+        "protocol.repetitions=1",
+        "safety.max_speed_m_s=0.2",
+    ]
     run_protocol(load_protocol(ROOT / "protocols" / "writing-task.toml", over), tmp_path / "run", jobs=2)
     result = runner.invoke(app, ["report", str(tmp_path / "run")])  # default plan: analysis/writing-task.toml
     assert result.exit_code == 0, result.output
     out = tmp_path / "run" / "report"
+    md = (out / "report.md").read_text()
     for name in ("fig_error_vs_time", "fig_force", "fig_paths", "fig_damping", "fig_force_time", "fig_dci"):
         png = out / f"{name}.png"
         assert png.stat().st_size > 5000, name  # a drawn figure, not an empty canvas
-        assert f"![{name}]({name}.png)" in (out / "report.md").read_text()
+        assert f"![{name}]({name}.png)" in md
+    table = pd.read_csv(tmp_path / "run" / "results.csv")
+    stopped = table[table["status"] != "completed"]
+    assert 0 < len(stopped) < len(table), "the 0.2 m/s limit should stop some trials, not all: adjust it"
+    assert set(pd.read_csv(out / "left_out.csv")["trial_id"]) == set(stopped["trial_id"])
+    for trial in stopped["trial_id"]:
+        assert f"| {trial} |" in md
+    done = table[table["status"] == "completed"]
+    tt = pd.read_csv(out / "ttests.csv")
+    tested = 0
+    for _, row in tt.iterrows():
+        xa, xb = (
+            done[done["condition"] == c].groupby("subject")[row["metric"]].mean()
+            for c in (row["a"], row["b"])
+        )
+        assert (row["n_a"], row["n_b"]) == (len(xa), len(xb))
+        if len(xa) >= 2 and len(xb) >= 2:
+            assert row["p"] == pytest.approx(stats.ttest_ind(xa, xb).pvalue, rel=1e-5)
+            tested += 1
+        else:
+            assert np.isnan(row["p"])  # too few completed subjects: reported, not tested
+    assert tested > 0
+    no_value = {(s, c) for s in table["subject"] for c in table["condition"]} - set(
+        zip(done["subject"], done["condition"], strict=True)
+    )
+    missing = pd.read_csv(out / "missing_subjects.csv")
+    assert set(zip(missing["subject"], missing["condition"], strict=True)) == no_value

@@ -1,4 +1,13 @@
-"""Analysis plans (``analysis/*.toml``): which conditions are compared, on what, with which test."""
+"""Analysis plans (``analysis/*.toml``): which conditions are compared, on what, with which test.
+
+Which trials enter the statistics. By default only the measured trials that ran to their end
+(status ``completed``): a trial stopped by a safety limit, unstable, timed out or failed has
+truncated or missing metrics and is left out (and listed by the report). A plan may say
+otherwise, explicitly, for all its metrics (``trials = "all"``) or per metric
+(``[analysis.trials_by_metric]``, e.g. ``completion = "all"``). The derived metric
+``completion`` (1 for a completed trial, 0 for any other status; its per-subject mean is the
+completion rate) counts a stopped trial as a failure, so it is only valid over all trials.
+"""
 
 from __future__ import annotations
 
@@ -10,8 +19,16 @@ from typing import Any, Literal
 Test = Literal["student", "welch", "paired"]
 Unit = Literal["subject", "trial"]
 Correction = Literal["none", "bonferroni", "holm"]
+Trials = Literal["completed", "all"]
 
-_KEYS = ("name", "description", "test", "unit", "alpha", "correction", "metrics", "comparisons")
+TRIALS: tuple[Trials, ...] = ("completed", "all")
+#: Derived metric: 1 for a completed trial, 0 otherwise (not a results.csv column).
+COMPLETION = "completion"
+
+_KEYS = (
+    "name", "description", "test", "unit", "alpha", "correction", "metrics", "comparisons", "trials",
+    "trials_by_metric",
+)  # fmt: skip
 
 
 class PlanError(ValueError):
@@ -31,6 +48,12 @@ class AnalysisPlan:
     comparisons: tuple[tuple[str, str], ...]
     description: str = ""
     path: Path | None = None
+    trials: Trials = "completed"
+    trials_by_metric: tuple[tuple[str, Trials], ...] = ()
+
+    def trials_for(self, metric: str) -> Trials:
+        """Which measured trials ``metric`` is computed over: ``completed`` or ``all``."""
+        return dict(self.trials_by_metric).get(metric, self.trials)
 
 
 def load_plan(path: Path | str) -> AnalysisPlan:
@@ -77,6 +100,15 @@ def parse_plan(doc: dict[str, Any], path: Path | None = None) -> AnalysisPlan:
         raise PlanError(
             f'{where}: analysis.comparisons must be a list of condition pairs, e.g. [["var", "hconst"]]'
         )
+    trials = choice("trials", TRIALS, "completed")
+    by_metric = _trials_by_metric(a.get("trials_by_metric", {}), metrics, where)
+    for metric in metrics:
+        if metric == COMPLETION and dict(by_metric).get(metric, trials) != "all":
+            raise PlanError(
+                f"{where}: analysis.metrics has {COMPLETION!r}, which counts a stopped trial as a "
+                f"failure, so it needs every measured trial: set analysis.trials_by_metric.{COMPLETION}"
+                ' = "all" (or analysis.trials = "all")'
+            )
     return AnalysisPlan(
         name=str(a.get("name", path.stem if path else "plan")),
         test=choice("test", ("student", "welch", "paired"), "student"),  # type: ignore[arg-type]
@@ -87,4 +119,28 @@ def parse_plan(doc: dict[str, Any], path: Path | None = None) -> AnalysisPlan:
         comparisons=tuple((c[0], c[1]) for c in comps),
         description=str(a.get("description", "")),
         path=path,
+        trials=trials,  # type: ignore[arg-type]
+        trials_by_metric=by_metric,
     )
+
+
+def _trials_by_metric(table: object, metrics: list[str], where: str) -> tuple[tuple[str, Trials], ...]:
+    """Validate ``[analysis.trials_by_metric]``: metric names of the plan -> completed | all."""
+    if not isinstance(table, dict):
+        raise PlanError(
+            f'{where}: analysis.trials_by_metric must be a table of metric = "completed" | "all", '
+            f"got {table!r}"
+        )
+    out = []
+    for metric, value in table.items():
+        if metric not in metrics:
+            raise PlanError(
+                f"{where}: analysis.trials_by_metric.{metric}: {metric!r} is not a metric of the plan; "
+                f"metrics: {', '.join(metrics)}"
+            )
+        if value not in TRIALS:
+            raise PlanError(
+                f"{where}: analysis.trials_by_metric.{metric} = {value!r} is not one of: {', '.join(TRIALS)}"
+            )
+        out.append((str(metric), value))
+    return tuple(out)

@@ -1,4 +1,8 @@
-"""Sample size from a pilot: how many subjects a comparison needs (statsmodels' t-test power)."""
+"""Sample size from a pilot: how many subjects a comparison needs (statsmodels' t-test power).
+
+The pilot's effect comes from its completed measured trials only (a trial stopped by a safety
+limit has truncated metrics), per-subject means, as `study report` computes them.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +10,37 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
+import pandas as pd
 from statsmodels.stats.power import TTestIndPower, TTestPower
+
+from study.analysis.tables import measured, samples
+from study.analysis.ttests import Comparison, compare
+
+
+@dataclass(frozen=True)
+class Pilot:
+    """A pilot's comparison of two conditions on one metric (per-subject means, Student's t).
+
+    Attributes:
+        comparison: The t-test of the per-subject means of the completed measured trials.
+        n_measured: Measured trials per condition.
+        n_left_out: Of those, the trials left out (not completed, or without a value).
+    """
+
+    comparison: Comparison
+    n_measured: dict[str, int]
+    n_left_out: dict[str, int]
+
+
+def pilot_comparison(results: pd.DataFrame, metric: str, a: str, b: str, alpha: float = 0.05) -> Pilot:
+    """Effect of a pilot between conditions ``a`` and ``b`` on ``metric`` (completed trials only)."""
+    rows = measured(results)
+    xa, xb = (samples(results, c, metric, "subject") for c in (a, b))
+    n_measured = {c: int((rows["condition"] == c).sum()) for c in (a, b)}
+    done = rows[(rows["completion"] == 1.0) & rows[metric].notna()]
+    used = {c: int((done["condition"] == c).sum()) for c in (a, b)}
+    comp = compare(xa.to_numpy(), xb.to_numpy(), "student", alpha)
+    return Pilot(comp, n_measured, {c: n_measured[c] - used[c] for c in (a, b)})
 
 
 @dataclass(frozen=True)

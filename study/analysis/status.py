@@ -163,3 +163,23 @@ def left_out(results: pd.DataFrame) -> pd.DataFrame:
     table["cause"] = [cause(r) for r in _reasons(rows)]
     table["reason"] = _reasons(rows).fillna("").astype(str).to_numpy()
     return table.reset_index(drop=True)
+
+
+def missing_subjects(results: pd.DataFrame) -> pd.DataFrame:
+    """Subject x condition pairs without a completed measured trial (the statistics have no value
+    for them), over every subject and condition with a measured trial.
+
+    Columns: ``subject``, ``condition``, ``n_measured`` (0: the subject has no measured trial
+    in that condition) and ``statuses`` (e.g. ``2 limit (joint 6)``, or ``no measured trial``).
+    """
+    rows = results[~_is_training(results)]
+    status = _statuses(rows)
+    out = []
+    for subject in dict.fromkeys(rows["subject"]):
+        for condition in dict.fromkeys(rows["condition"]):
+            mask = (rows["subject"] == subject) & (rows["condition"] == condition)
+            if (status[mask] == "completed").any():
+                continue
+            text = status_summary(rows[mask]) if mask.any() else "no measured trial"
+            out.append((str(subject), str(condition), int(mask.sum()), text))
+    return pd.DataFrame(out, columns=["subject", "condition", "n_measured", "statuses"])

@@ -1,8 +1,11 @@
 """From a results table to the statistics a paper reports: t-tests, Table I, summaries.
 
 Input: the long-format ``results.csv`` of `study run` (one row per trial; training trials are
-always excluded; conditions are names, already unblinded). Output: DataFrames with documented
-columns, and the Table I layout of seed 000 in Markdown.
+always excluded; conditions are names, already unblinded). Only the measured trials that ran to
+their end (status ``completed``) enter the statistics, unless the plan says otherwise for a
+metric (`AnalysisPlan.trials_for`); the trials left out are counted in every table (and listed
+by `study.analysis.status`). Output: DataFrames with documented columns, and the Table I layout
+of seed 000 in Markdown.
 """
 
 from __future__ import annotations
@@ -10,31 +13,77 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from study.analysis.plan import AnalysisPlan
+from study.analysis.plan import COMPLETION, AnalysisPlan, Trials
 from study.analysis.ttests import compare
 
-#: Columns of ttests.csv.
+#: Columns of ttests.csv: the comparison (a, b, metric, test, unit, and ``trials``, the measured
+#: trials used: ``completed`` or ``all``), the samples (``n_a``, ``n_b``: subjects or trials, pairs
+#: for a paired test; ``left_out_a``, ``left_out_b``: measured trials of the condition not used,
+#: because they did not complete or, for a paired test, have no partner), then the statistics.
 TTEST_COLUMNS = (
-    "a", "b", "metric", "test", "unit", "n_a", "n_b", "mean_a", "mean_b", "t", "df", "p", "p_adjusted",
-    "h", "effect", "effect_low", "effect_high",
+    "a", "b", "metric", "test", "unit", "trials", "n_a", "n_b", "left_out_a", "left_out_b", "mean_a",
+    "mean_b", "t", "df", "p", "p_adjusted", "h", "effect", "effect_low", "effect_high",
 )  # fmt: skip
 
 
+#: Columns a results table needs to be analysed (``status`` tells which trials completed).
+REQUIRED_COLUMNS = ("trial_id", "subject", "condition", "training", "status")
+
+
 def measured(results: pd.DataFrame) -> pd.DataFrame:
-    """Measured trials only (training excluded), whatever their status (metrics may be NaN)."""
+    """Measured trials only (training excluded), whatever their status (metrics may be NaN);
+    with the derived metric ``completion`` (1 for status ``completed``, else 0)."""
+    missing = [c for c in REQUIRED_COLUMNS if c not in results]
+    if missing:
+        raise KeyError(
+            f"results have no {', '.join(missing)} column(s) (needed: {', '.join(REQUIRED_COLUMNS)}); "
+            f"columns: {', '.join(map(str, results.columns))}"
+        )
     training = results["training"].astype(str).str.lower().isin(["true", "1"])
-    return results[~training]
+    rows = results[~training].copy()
+    rows[COMPLETION] = (rows["status"] == "completed").astype(float)
+    return rows
 
 
-def samples(results: pd.DataFrame, condition: str, metric: str, unit: str) -> pd.Series:
-    """Values of ``metric`` for a condition: one per trial, or the per-subject means (indexed by subject)."""
+def completed(results: pd.DataFrame) -> pd.DataFrame:
+    """Measured trials that ran to their end (status ``completed``): what the statistics use."""
     rows = measured(results)
+    return rows[rows[COMPLETION] == 1.0]
+
+
+def analysed(results: pd.DataFrame, trials: Trials = "completed") -> pd.DataFrame:
+    """The measured trials a metric is computed over: ``completed`` ones, or ``all``."""
+    if trials not in ("completed", "all"):
+        raise ValueError(f"trials = {trials!r} is not one of: completed, all")
+    return completed(results) if trials == "completed" else measured(results)
+
+
+def samples(
+    results: pd.DataFrame, condition: str, metric: str, unit: str, trials: Trials = "completed"
+) -> pd.Series:
+    """Values of ``metric`` for a condition over its completed measured trials (or ``all``): one
+    per trial (indexed by trial id), or the per-subject means (indexed by subject; a subject with
+    no such trial has no value)."""
+    rows = analysed(results, trials)
     rows = rows[rows["condition"] == condition]
     if metric not in rows:
         raise KeyError(f"metric {metric!r} is not a results column; columns: {', '.join(results.columns)}")
     if unit == "subject":
-        return rows.groupby("subject")[metric].mean()
-    return rows.set_index("trial_id")[metric]
+        return rows.groupby("subject")[metric].mean().dropna()
+    return rows.set_index("trial_id")[metric].dropna()
+
+
+def _left_out(
+    results: pd.DataFrame, condition: str, metric: str, used: pd.Series, unit: str, trials: Trials
+) -> int:
+    """Measured trials of ``condition`` that are not behind the values ``used`` of ``metric``
+    (indexed by subject or trial id): not completed, without a value, or without a pair."""
+    rows = measured(results)
+    n_measured = int((rows["condition"] == condition).sum())
+    kept = analysed(results, trials)
+    kept = kept[(kept["condition"] == condition) & kept[metric].notna()]
+    key = "subject" if unit == "subject" else "trial_id"
+    return n_measured - int(kept[key].isin(used.index).sum())
 
 
 def ttests(results: pd.DataFrame, plan: AnalysisPlan) -> pd.DataFrame:
@@ -47,30 +96,53 @@ def ttests(results: pd.DataFrame, plan: AnalysisPlan) -> pd.DataFrame:
                 names = ", ".join(sorted(known))
                 raise KeyError(f"condition {name!r} of the plan is not in the results; conditions: {names}")
         for metric in plan.metrics:
-            xa, xb = samples(results, a, metric, plan.unit), samples(results, b, metric, plan.unit)
+            trials = plan.trials_for(metric)
+            xa, xb = (samples(results, c, metric, plan.unit, trials) for c in (a, b))
             if plan.test == "paired":
                 both = pd.concat([xa, xb], axis=1, keys=["a", "b"]).dropna()
                 xa, xb = both["a"], both["b"]
-            c = compare(xa.to_numpy(), xb.to_numpy(), plan.test, plan.alpha)
-            rows.append({"a": a, "b": b, "metric": metric, "unit": plan.unit, **c.as_dict()})
+            if len(xa) >= 2 and len(xb) >= 2:
+                stats = compare(xa.to_numpy(), xb.to_numpy(), plan.test, plan.alpha).as_dict()
+            else:  # too few completed values to test: reported with its n, statistics empty
+                stats = {
+                    **dict.fromkeys(("t", "df", "p", "effect", "effect_low", "effect_high"), float("nan")),
+                    "test": plan.test,
+                }
+                stats.update(n_a=len(xa), n_b=len(xb), mean_a=_mean(xa), mean_b=_mean(xb))
+            left = {x: _left_out(results, x, metric, s, plan.unit, trials) for x, s in ((a, xa), (b, xb))}
+            rows.append({"a": a, "b": b, "metric": metric, "unit": plan.unit, "trials": trials,
+                         "left_out_a": left[a], "left_out_b": left[b], **stats})  # fmt: skip
     table = pd.DataFrame(rows)
-    table["p_adjusted"] = adjust(table["p"].to_numpy(), plan.correction)
-    table["h"] = (table["p_adjusted"] < plan.alpha).astype(int)
+    table["p_adjusted"] = adjust(table["p"].to_numpy(dtype=float), plan.correction)
+    h = (table["p_adjusted"] < plan.alpha).astype("Int64")
+    table["h"] = h.where(table["p_adjusted"].notna(), pd.NA)
     return table[list(TTEST_COLUMNS)]
 
 
+def _mean(x: pd.Series) -> float:
+    return float(x.mean()) if len(x) else float("nan")
+
+
 def adjust(p: np.ndarray, method: str) -> np.ndarray:
-    """Multiple-comparison correction (statsmodels' multipletests): none, bonferroni, holm."""
-    if method == "none" or len(p) == 0:
-        return p.copy()
+    """Multiple-comparison correction (statsmodels' multipletests): none, bonferroni, holm.
+
+    The family is the comparisons that could be tested: NaN p values (too few values) stay NaN
+    and do not count."""
+    out = np.array(p, dtype=float)
+    ok = np.isfinite(out)
+    if method == "none" or not ok.any():
+        return out
     from statsmodels.stats.multitest import multipletests
 
-    return np.asarray(multipletests(p, method=method)[1])
+    out[ok] = multipletests(out[ok], method=method)[1]
+    return out
 
 
 def table_i(ttest_table: pd.DataFrame) -> str:
     """The layout of Table I of 000 in Markdown: one column per comparison, one row per metric,
-    each cell ``h = 1, a < b (p = 0.0062)`` (the direction shown only when h = 1)."""
+    each cell ``h = 1, a < b (p = 0.0062; n = 5, 4)`` (the direction shown only when h = 1; n of
+    a and b: subjects, trials or pairs, as the plan's unit; ``p < 0.0001`` below that), or ``not
+    tested`` when a group has fewer than 2 values."""
     pairs = list(dict.fromkeys(zip(ttest_table["a"], ttest_table["b"], strict=True)))
     metrics = list(dict.fromkeys(ttest_table["metric"]))
     head = "| | " + " | ".join(f"{a} vs {b}" for a, b in pairs) + " |"
@@ -82,15 +154,44 @@ def table_i(ttest_table: pd.DataFrame) -> str:
                 (ttest_table["a"] == a) & (ttest_table["b"] == b) & (ttest_table["metric"] == metric)
             ].iloc[0]
             order = f", {a} < {b}" if r["mean_a"] < r["mean_b"] else f", {b} < {a}"
-            cells.append(f"h = {int(r['h'])}{order if r['h'] else ''} (p = {r['p_adjusted']:.4f})")
+            n = f"n = {int(r['n_a'])}, {int(r['n_b'])}"
+            if pd.isna(r["h"]):
+                cells.append(f"not tested: fewer than 2 values ({n})")
+            else:
+                p = r["p_adjusted"]
+                p_text = "p < 0.0001" if p < 1e-4 else f"p = {p:.4f}"
+                cells.append(f"h = {int(r['h'])}{order if r['h'] else ''} ({p_text}; {n})")
         lines.append(f"| {metric} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
-def summaries(results: pd.DataFrame, metrics: tuple[str, ...]) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Per-subject-and-condition means, and per-condition mean, SD and count of those means."""
+def summaries(
+    results: pd.DataFrame, metrics: tuple[str, ...], plan: AnalysisPlan | None = None
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Per-subject-and-condition means, and per-condition mean, SD and n of those means.
+
+    Each metric over the trials the plan gives it (`AnalysisPlan.trials_for`; completed ones
+    without a plan). Per subject: every subject x condition with a measured trial, with
+    ``n_measured`` and ``n_completed`` trials (a subject with no completed trial keeps its row,
+    metrics NaN). Per condition: ``<metric>_mean``, ``_std`` and ``_n`` (subjects with a value),
+    and ``n_subjects``, the subjects with a measured trial.
+    """
     rows = measured(results)
-    per_subject = rows.groupby(["subject", "condition"])[list(metrics)].mean().reset_index()
-    per_condition = per_subject.groupby("condition")[list(metrics)].agg(["mean", "std", "count"])
-    per_condition.columns = [f"{m}_{s}" for m, s in per_condition.columns]
+    keys = ["subject", "condition"]
+    per_subject = rows.groupby(keys, sort=False).agg(
+        n_measured=(COMPLETION, "size"), n_completed=(COMPLETION, "sum")
+    )
+    per_subject["n_completed"] = per_subject["n_completed"].astype(int)
+    for metric in metrics:
+        trials = plan.trials_for(metric) if plan is not None else "completed"
+        used = analysed(results, trials)
+        if metric not in used:
+            raise KeyError(
+                f"metric {metric!r} is not a results column; columns: {', '.join(results.columns)}"
+            )
+        per_subject[metric] = used.groupby(keys)[metric].mean()
+    per_subject = per_subject.reset_index()
+    per_condition = per_subject.groupby("condition", sort=False)[list(metrics)].agg(["mean", "std", "count"])
+    per_condition.columns = [f"{m}_{'n' if s == 'count' else s}" for m, s in per_condition.columns]
+    per_condition.insert(0, "n_subjects", per_subject.groupby("condition", sort=False).size())
     return per_subject, per_condition.reset_index()
