@@ -156,7 +156,7 @@ def test_plan_schedule_run_status_of_a_study(tmp_path: Path) -> None:
     result = runner.invoke(app, ["run", str(study)])
     assert result.exit_code == 0, result.output
     status = json.loads(runner.invoke(app, ["status", str(study), "--json"]).output)
-    assert sum(r["trials"] for r in status if r["status"] == "completed") == 8
+    assert sum(r["trials"] for r in status["progress"] if r["status"] == "completed") == 8
     again = runner.invoke(app, ["plan", str(proto), "--out", str(study)])
     assert again.exit_code == 2 and "already exists" in again.output
     assert runner.invoke(app, ["status", str(tmp_path)]).exit_code == 2

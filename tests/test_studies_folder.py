@@ -108,7 +108,7 @@ def test_personal_data_never_leave_the_registry_and_missing_logs_are_refused(tmp
     study = plan_study(_protocol(tmp_path, duration=0.3), tmp_path / "study")
     added = cli.invoke(app, ["subjects", "add", str(study), "--name", "Grace Hopper", "--age", "45",
                              "--height-m", "1.68", "--handedness", "right"])  # fmt: skip
-    assert added.exit_code == 0 and added.output.strip() == "P01"
+    assert added.exit_code == 0 and added.stdout.strip() == "P01"  # details go to stderr
     assert cli.invoke(app, ["run", str(study)]).exit_code == 0
     for path in study.rglob("*"):
         if path.is_file() and path.name != "participants.json":

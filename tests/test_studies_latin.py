@@ -39,3 +39,50 @@ def test_one_condition() -> None:
     assert williams_rows(1) == [[0]]
     with pytest.raises(ValueError):
         williams_rows(0)
+
+
+def test_the_square_continues_row_by_row_as_the_original_draw() -> None:
+    from study.studies.latin import counterbalancing, square_rows
+
+    conds = ["a", "b", "c", "d"]
+    # the draws as they were before enrolment existed: labels, then rows, then subject s -> s mod k
+    rng = np.random.default_rng(9)
+    labels = [conds[i] for i in rng.permutation(4)]
+    rows = williams_rows(4)
+    order = rng.permutation(len(rows))
+    reference = [[labels[c] for c in rows[order[s % len(rows)]]] for s in range(11)]
+    scheme = counterbalancing(conds, np.random.default_rng(9))
+    assert [scheme.order(s) for s in range(11)] == reference
+    assert counterbalanced_orders(conds, 11, np.random.default_rng(9)) == reference
+    assert scheme.n_rows == square_rows(4) == 4 and square_rows(3) == 6 and square_rows(1) == 1
+    assert scheme.order(4) == scheme.order(0) and scheme.order(3) != scheme.order(0)
+    with pytest.raises(ValueError):
+        scheme.order(-1)
+
+
+@pytest.mark.parametrize(("n_subjects", "complete", "missing"), [(3, False, 1), (4, True, 0), (5, False, 3)])
+def test_balance_at_and_around_a_full_pass(n_subjects: int, complete: bool, missing: int) -> None:
+    from study.studies.latin import balance
+
+    conds = ["a", "b", "c", "d"]
+    orders = counterbalanced_orders(conds, n_subjects, np.random.default_rng(0))
+    b = balance(orders, 4)
+    assert (b.complete, b.missing, b.n_subjects) == (complete, missing, n_subjects)
+    # counted here: how often each condition sits in each position
+    for c in conds:
+        assert b.positions[c] == [sum(o[p] == c for o in orders) for p in range(4)]
+    assert b.positions_balanced == complete and b.carryover_balanced == complete
+    assert sum(b.carryover.values()) == 3 * n_subjects
+
+
+def test_balance_of_hand_made_orders() -> None:
+    from study.studies.latin import balance, position_counts
+
+    assert balance([["x", "y"], ["y", "x"]], 2).positions_balanced
+    one = balance([["x", "y"]], 2)
+    assert not one.complete and one.missing == 1 and not one.positions_balanced and not one.carryover_balanced
+    assert position_counts([]) == {} and not balance([], 2).complete
+    with pytest.raises(ValueError):
+        position_counts([["x", "y"], ["x"]])
+    with pytest.raises(ValueError):
+        balance([["x"]], 0)

@@ -42,3 +42,20 @@ def test_breaks_precede_every_block_but_a_sessions_first() -> None:
         firsts = [t for i, t in enumerate(mine) if i == 0 or mine[i - 1].block != t.block]
         assert firsts[0].break_before_s == 0.0 and all(t.break_before_s == 120.0 for t in firsts[1:])
         assert sum(t.break_before_s > 0 for t in mine) == len(firsts) - 1
+
+
+def test_a_schedule_grows_at_its_end_only() -> None:
+    import pytest
+
+    conds = ["var", "hconst", "lconst"]
+    planned = build_schedule(conds, ["S01", "S02"], 2, 1, seed=8, break_s=60.0)
+    grown = build_schedule(conds, ["S01", "S02", "P01", "P02"], 2, 1, seed=8, break_s=60.0)
+    assert grown.key == planned.key
+    assert grown.trials[: len(planned.trials)] == planned.trials  # the planned part is unchanged
+    assert grown.sessions[:2] == planned.sessions
+    tail = grown.only(["P01", "P02"])
+    assert [t.ordinal for t in tail.trials] == list(range(len(planned.trials), len(grown.trials)))
+    assert [s[1] for s in tail.sessions] == ["P01", "P02"] and [s[2] for s in tail.sessions] == [3, 4]
+    assert len(tail.trials) == 2 * 9 and {t.subject for t in tail.trials} == {"P01", "P02"}
+    with pytest.raises(ValueError, match="enrolled once"):
+        build_schedule(conds, ["S01", "S01"], 1, 0, seed=8)

@@ -17,7 +17,7 @@ import hashlib
 import json
 import os
 import shutil
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import pandas as pd
@@ -47,13 +47,19 @@ def plan_study(
     cohort: Path | None = None,
     seed: int | None = None,
     analysis_plan: Path | None = None,
+    overrides: Sequence[str] = (),
 ) -> Path:
     """Create the study folder ``out`` (which must not exist) from a protocol, its cohort and its
-    analysis plan (default: ``analysis/<protocol name>.toml`` beside the protocol's folder)."""
+    analysis plan (default: ``analysis/<protocol name>.toml`` beside the protocol's folder).
+
+    ``overrides`` (``KEY=VALUE``, as ``study run --set``) are validated with the protocol and
+    frozen with it: the catalog keeps them beside the hash of the byte copy of the file, and
+    every later open applies them again. ``seed`` adds ``protocol.seed=<seed>`` last.
+    """
     out = Path(out)
     if out.exists():
         raise StudyError(f"{out} already exists; a study is planned into a new folder")
-    overrides = [f"protocol.seed={seed}"] if seed is not None else []
+    overrides = [*overrides, *([f"protocol.seed={seed}"] if seed is not None else [])]
     proto = load_protocol(protocol_path, overrides)
     cohort_path = resolve_cohort(proto, cohort)
     plan_path = analysis_plan or _default_plan(Path(protocol_path), proto.meta.name)
@@ -155,7 +161,7 @@ def run_study(folder: Path, progress: object = None, executor: Executor | None =
         try:
             key: dict[str, str] = json.loads(cat.meta()["blinding_key"])
             by_name = {c.name: (i, c) for i, c in enumerate(proto.conditions)}
-            people = {s.subject_id: (i, s) for i, s in enumerate(subjects or [])}
+            people = _people_of(folder, subjects)  # planned subjects, then participants' stand-ins
             cat.recover()
             trials_dir = folder / "trials"
             trials_dir.mkdir(exist_ok=True)
@@ -185,6 +191,15 @@ def run_study(folder: Path, progress: object = None, executor: Executor | None =
             return _write_results(folder, cat)
         finally:
             cat.close()
+
+
+def _people_of(
+    folder: Path, subjects: list[SubjectParams] | None
+) -> dict[str, tuple[int, SubjectParams | None]]:
+    """`study.studies.enrolment.people_of` (imported here: enrolment builds on this module)."""
+    from study.studies.enrolment import people_of
+
+    return people_of(folder, subjects)
 
 
 def _jsonable(row: dict[str, object]) -> dict[str, object]:

@@ -4,15 +4,27 @@ Real participants are registered under a pseudonym (``P01``, ``P02``, ...); synt
 keep their cohort pseudonyms (``S01``, ...). Only pseudonyms reach the catalog, logs, results and
 reports; `export_key` is the one way to link a pseudonym to a person. The registry is written
 atomically with owner-only permissions.
+
+In a simulation pilot a registered participant is played by a synthetic stand-in (`stand_in`):
+one subject drawn from the study's frozen cohort with a generator seeded by the cohort seed and
+the pseudonym, so the same participant gets the same stand-in on every run and resume, and
+nothing of the person (name, age, height, handedness) enters the draw.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
+import zlib
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Literal
+
+import numpy as np
+
+from study.subjects.cohort import CohortSpec, sample_cohort
+from study.subjects.params import SubjectParams
 
 REGISTRY = "participants.json"
 
@@ -57,11 +69,16 @@ def add_participant(folder: Path, name: str, age_years: float, height_m: float, 
     if handedness not in ("right", "left", "ambidextrous"):
         raise ValueError(f"handedness {handedness!r} is not one of: right, left, ambidextrous")
     entries = _load(folder)
-    pseudonym = f"P{len(entries) + 1:02d}"
+    pseudonym = next_pseudonym(folder)
     hand: Handedness = handedness  # type: ignore[assignment]  # checked just above
     entries.append(asdict(Participant(pseudonym, name.strip(), float(age_years), float(height_m), hand)))
     _save(folder, entries)
     return pseudonym
+
+
+def next_pseudonym(folder: Path) -> str:
+    """The pseudonym the next registered participant gets (``P01``, ``P02``, ...)."""
+    return f"P{len(_load(folder)) + 1:02d}"
 
 
 def export_key(folder: Path) -> list[Participant]:
@@ -72,3 +89,13 @@ def export_key(folder: Path) -> list[Participant]:
 def pseudonyms(folder: Path) -> list[str]:
     """Registered pseudonyms, without personal data."""
     return [str(e["pseudonym"]) for e in _load(folder)]
+
+
+def stand_in(cohort: CohortSpec, pseudonym: str) -> SubjectParams:
+    """The synthetic subject that plays participant ``pseudonym`` in a simulation: one draw from
+    ``cohort`` with a generator seeded by (cohort seed, CRC-32 of the pseudonym), named by the
+    pseudonym. Personal data play no part, so the simulated trials reveal nothing of the person."""
+    if not pseudonym:
+        raise ValueError("a stand-in needs a pseudonym")
+    rng = np.random.default_rng(np.random.SeedSequence([cohort.seed, zlib.crc32(pseudonym.encode())]))
+    return dataclasses.replace(sample_cohort(cohort, 1, rng)[0], subject_id=pseudonym)

@@ -5,6 +5,12 @@ subject's order, ``training_repetitions`` times each), then one block per condit
 subject's counterbalanced order (balanced Latin square rows, `study.studies.latin`), each with
 ``repetitions`` trials. Conditions appear under blinded codes (``C1``, ``C2``, ...) assigned in an
 order drawn from the study seed, so neither the code nor the file order reveals the condition.
+
+Enrolment goes on after planning: the schedule of a study is a function of its seed and of the
+enrolled subjects in enrolment order, and subjects only ever join at the end, so the schedule of
+``[*planned, *later]`` starts with the planned one unchanged (same codes, orders, ids, ordinals)
+and `Schedule.only` gives the sessions and trials the later subjects add. The n-th enrolled
+subject takes row ``n mod k`` of the randomised square, planned or not.
 """
 
 from __future__ import annotations
@@ -40,6 +46,15 @@ class Schedule:
     trials: tuple[ScheduledTrial, ...]
     key: dict[str, str]  # code -> condition name
 
+    def only(self, subjects: Sequence[str]) -> Schedule:
+        """The sessions and trials of ``subjects`` (ordinals as in the whole schedule)."""
+        keep = set(subjects)
+        return Schedule(
+            tuple(s for s in self.sessions if s[1] in keep),
+            tuple(t for t in self.trials if t.subject in keep),
+            self.key,
+        )
+
 
 def blinding_key(conditions: Sequence[str], rng: np.random.Generator) -> dict[str, str]:
     """Codes C1..Cn mapped to the conditions in a random order."""
@@ -59,6 +74,8 @@ def build_schedule(
     each block but a session's first (recorded on the block's first trial)."""
     if not conditions or not subjects:
         raise ValueError("a schedule needs at least one condition and one subject")
+    if len(set(subjects)) != len(subjects):
+        raise ValueError(f"a subject is enrolled once; duplicates in {list(subjects)}")
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5C4ED]))
     key = blinding_key(list(conditions), rng)
     code_of = {name: code for code, name in key.items()}
