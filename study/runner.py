@@ -372,8 +372,7 @@ def run_trial(spec: TrialSpec, log_path: Path | None = None) -> TrialOutput:
         )  # fmt: skip
     try:
         res = run_loop(plant, controller, task.source, duration, monitor, rec, task=task)
-        if res.status != "completed":
-            task.event(res.t_end_s, res.status, res.reason)
+        task.end(res.t_end_s, res.status, res.reason)  # timeout, limit, ... or a fixed-time "end"
         if writer is not None:
             rec.flush()  # type: ignore[attr-defined]
             writer.close(complete=True, status=res.status, reason=res.reason)

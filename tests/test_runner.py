@@ -7,12 +7,14 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from study.protocols import load_protocol
-from study.runner import run_protocol, run_trial, trials
+from study.runner import resolve_cohort, run_protocol, run_trial, sample_subjects, trials
 
 ROOT = Path(__file__).resolve().parent.parent
 FORCE_STEP = ROOT / "protocols" / "force-step.toml"
+GUIDANCE = ROOT / "protocols" / "linear-guidance.toml"
 SHORT = ["duration_s=0.3", "protocol.repetitions=2"]
 
 
@@ -52,3 +54,34 @@ def test_an_unbuildable_trial_is_reported_as_failed() -> None:
     out = run_trial(next(trials(proto)))
     assert out.row["status"] == "failed" and "too high" in str(out.row["reason"])
     assert out.frame.empty
+
+
+def test_force_step_logs_the_force_switching_on_and_the_end(tmp_path: Path) -> None:
+    # reference: the protocol's force.start_s and duration_s; the force column of the series
+    proto = load_protocol(FORCE_STEP, ["duration_s=0.5"])
+    start_s, newton = proto.force.start_s, np.array(proto.force.newton)
+    run_protocol(proto, tmp_path / "run")
+    events = pd.read_csv(next((tmp_path / "run" / "trials").glob("*.events.csv")))
+    assert list(events["name"]) == ["start", "force_on", "end"]
+    t = events.set_index("name")["t_s"]
+    dt = 1.0 / proto.robot.control_rate_hz
+    assert start_s <= t["force_on"] < start_s + dt  # the first control period at or after start_s
+    assert t["end"] == pytest.approx(proto.meta.duration_s, abs=dt / 2)
+    frame = pd.read_csv(next((tmp_path / "run" / "trials").glob("*-r00.csv")))
+    force = frame[["fx_n", "fy_n", "fz_n"]].to_numpy()
+    assert np.abs(force[frame["t_s"] < t["force_on"]]).max() == 0.0
+    after = force[frame["t_s"] >= t["force_on"]]
+    assert len(after) > 0 and (after == newton).all()
+
+
+def test_guidance_out_of_time_is_a_timeout_with_its_event() -> None:
+    # 2 s cannot be enough: the P1-P3-P5 line is 1.2 m long (P3 -> P5 -> P1 -> P3) and no
+    # subject of the cohort plans faster than 0.3 m/s (preferred_peak_speed_m_s high bound)
+    proto = load_protocol(GUIDANCE, ["subjects.n=1", "duration_s=2"])
+    spec = next(s for s in trials(proto, sample_subjects(proto, resolve_cohort(proto))))
+    assert proto.meta.duration_s < 1.2 / 0.3
+    out = run_trial(spec)
+    assert out.row["status"] == "timeout" and "duration_s = 2 s" in str(out.row["reason"])
+    assert out.events["name"].iloc[-1] == "timeout"
+    assert out.events["t_s"].iloc[-1] == pytest.approx(2.0)
+    assert np.isnan(float(out.row["time_s"]))  # type: ignore[arg-type]

@@ -3,7 +3,8 @@
 The engine sees a `Plant`, a `Controller`, a `WrenchSource` and a `SafetyMonitor`, never a
 particular robot: a torque-controlled arm with an impedance controller and a position-controlled
 arm with an outer admittance loop run through the same loop. A trial that diverges or trips a
-safety limit is stopped and reported, never raised to the caller.
+safety limit is stopped and reported, never raised to the caller; a task with a goal that is not
+reached within the duration ends ``timeout``.
 """
 
 from __future__ import annotations
@@ -22,11 +23,18 @@ from study.sim.recorder import Recorder
 from study.sim.sources import WrenchSource
 
 FloatArray = NDArray[np.float64]
-Status = Literal["completed", "unstable", "limit", "failed"]
+Status = Literal["completed", "unstable", "limit", "timeout", "failed"]
 
 
 class TaskHooks(Protocol):
-    """What the engine asks of a task each step (see `study.tasks.task.TrialTask`)."""
+    """What the engine asks of a task each step (see `study.tasks.task.TrialTask`).
+
+    Attributes:
+        has_goal: The task is complete only once `update` says so; otherwise it is a fixed-time
+            task, complete at the end of its duration.
+    """
+
+    has_goal: bool
 
     def reset(self, x0: FloatArray, dt_s: float) -> None:
         """Start of the trial with the tool at x0 (also resets the task's wrench source)."""
@@ -46,8 +54,10 @@ class LoopResult:
     """How a closed-loop run ended.
 
     Attributes:
-        status: ``completed`` (ran its duration), ``unstable`` (vibration or divergence),
-            ``limit`` (a safety limit: speed, force, joint range) or ``failed`` (an error).
+        status: ``completed`` (the task reached its goal, or a task without one ran its
+            duration), ``timeout`` (the duration ran out before the task's goal was reached),
+            ``unstable`` (vibration or divergence), ``limit`` (a safety limit: speed, force,
+            joint range) or ``failed`` (an error).
         t_end_s: Simulated time at the end.
         reason: Human-readable cause when not completed.
         steps: Control periods executed.
@@ -74,7 +84,8 @@ def run_loop(
 
     With a ``task``, its environment force (a table) acts on the tool besides the source's
     (the recorder logs the source's force, the human's), and the trial ends, completed, as soon
-    as ``task.update`` reports the task done.
+    as ``task.update`` reports the task done; a task with a goal (``task.has_goal``) that is
+    still not done after the last period ends ``timeout``.
     """
     if controller.command_kind != plant.command_kind:
         raise ValueError(
@@ -129,6 +140,8 @@ def run_loop(
             advance(out.command, f_total)
         else:
             k = n_steps
+            if task is not None and task.has_goal and not _done_at_end(plant, task):
+                status, reason = "timeout", _timeout_reason(duration_s)
     except PlantError as exc:
         status, reason = "unstable", str(exc)
     except (np.linalg.LinAlgError, FloatingPointError, ValueError) as exc:
@@ -140,3 +153,14 @@ def run_loop(
         steps=k,
         wall_s=time.perf_counter() - start,
     )
+
+
+def _done_at_end(plant: Plant, task: TaskHooks) -> bool:
+    """The task's last look, at the end of the final period (the loop checks before each one)."""
+    sensors = plant.sense()
+    x, v = plant.tool_state()
+    return task.update(sensors.t_s, x, v)
+
+
+def _timeout_reason(duration_s: float) -> str:
+    return f"time-out: the task was not complete after the protocol's duration_s = {duration_s:g} s"

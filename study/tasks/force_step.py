@@ -1,4 +1,9 @@
-"""The force-step probe: a constant force on the tool, the rendered impedance's step response."""
+"""The force-step probe: a constant force on the tool, the rendered impedance's step response.
+
+A fixed-time task (no goal): its events are ``start``, ``force_on`` at the first control period
+the force acts (the protocol's ``force.start_s``, to within one period) and the generic ``end``
+at the protocol's duration (`study.tasks.task.TrialTask.end`).
+"""
 
 from __future__ import annotations
 
@@ -7,7 +12,7 @@ import pandas as pd
 
 from study.sim.sources import ConstantForce
 from study.tasks.metrics import FORCE, VEL, work_done
-from study.tasks.task import TrialTask
+from study.tasks.task import FloatArray, TrialTask
 
 
 class ForceStepTask(TrialTask):
@@ -15,8 +20,22 @@ class ForceStepTask(TrialTask):
 
     def __init__(self, force_n: tuple[float, float, float], start_s: float) -> None:
         super().__init__()
-        self.source = ConstantForce(np.asarray(force_n, dtype=float), start_s)
+        self.step = ConstantForce(np.asarray(force_n, dtype=float), start_s)
+        self.source = self.step
         self.start_s = start_s
+        self._on = False
+
+    def reset(self, x0: FloatArray, dt_s: float) -> None:
+        super().reset(x0, dt_s)
+        self._on = False
+        self.event(0.0, "start", f"force {_newton(self.step.force_n)} from {self.start_s:g} s")
+
+    def update(self, t_s: float, x: FloatArray, v: FloatArray) -> bool:
+        """Log ``force_on`` at the first period the source applies the force (never ends the trial)."""
+        if not self._on and t_s >= self.step.start_s:  # the test of `ConstantForce.wrench`
+            self._on = True
+            self.event(t_s, "force_on", f"{_newton(self.step.force_n)}")
+        return False
 
     def metrics(self, frame: pd.DataFrame) -> dict[str, float]:
         if frame.empty:
@@ -32,3 +51,7 @@ class ForceStepTask(TrialTask):
             "work_j": work_done(f, v, dt),
             "final_speed_m_s": float(tail.mean()),
         }
+
+
+def _newton(force_n: FloatArray) -> str:
+    return "(" + ", ".join(f"{float(f):g}" for f in force_n) + ") N"

@@ -114,6 +114,8 @@ class GuidanceTask(TrialTask):
         hand: Hand model of the subject.
     """
 
+    has_goal = True  # reach the end of the path (a trial out of time is a timeout)
+
     def __init__(
         self,
         path: Path,
@@ -129,14 +131,14 @@ class GuidanceTask(TrialTask):
         self.subject = _Seated(params, path, rng, repetition, law, shoulder_m=shoulder, hand=hand)  # type: ignore[arg-type]
         self.source = self.subject
         self.samples = _sample(path)
-        self.end = path.point(path.length)
+        self.end_m = path.point(path.length)
 
     def reset(self, x0: FloatArray, dt_s: float) -> None:
         super().reset(x0, dt_s)
         self.event(0.0, "start", f"subject {self.subject.params.subject_id}")
 
     def update(self, t_s: float, x: FloatArray, v: FloatArray) -> bool:
-        if self.subject.finished and float(np.linalg.norm(x - self.end)) < COMPLETION_TOLERANCE_M:
+        if self.subject.finished and float(np.linalg.norm(x - self.end_m)) < COMPLETION_TOLERANCE_M:
             self.event(t_s, "complete")
             return True
         return False

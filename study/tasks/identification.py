@@ -229,6 +229,8 @@ class IdentificationTask(TrialTask):
         hand: Hand model of the subject ("grip" or "payload").
     """
 
+    has_goal = True  # run the whole perturbation script (a trial out of time is a timeout)
+
     def __init__(
         self,
         p: IdentificationSpec,

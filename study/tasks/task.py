@@ -50,9 +50,13 @@ class TrialTask(ABC):
     Attributes:
         source: The human or scripted operator (its force is what the logs call "applied").
         events: Events so far, in time order.
+        has_goal: The task ends by reaching a goal (`update` returns True); running out of the
+            protocol's duration before then is a ``timeout``. False: the trial is a fixed-time
+            probe, complete at its duration.
     """
 
     source: WrenchSource
+    has_goal: bool = False
 
     def __init__(self) -> None:
         self.events: list[Event] = []
@@ -86,6 +90,15 @@ class TrialTask(ABC):
 
     def event(self, t_s: float, name: str, detail: str = "") -> None:
         self.events.append(Event(t_s, name, detail))
+
+    def end(self, t_s: float, status: str, reason: str = "") -> None:
+        """Record how the trial ended, at ``t_s``: an event named after a ``status`` other than
+        ``completed`` (``timeout``, ``limit``, ...) with its reason, or ``end`` for a fixed-time
+        task that ran its duration (a task with a goal logged its own ``complete``)."""
+        if status != "completed":
+            self.event(t_s, status, reason)
+        elif not self.has_goal:
+            self.event(t_s, "end", "duration reached")
 
     def event_time(self, name: str) -> float:
         """Time of the first event called ``name`` (nan if none)."""

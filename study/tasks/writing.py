@@ -96,6 +96,8 @@ class WritingTask(TrialTask):
         hand: Hand model of the subject.
     """
 
+    has_goal = True  # trace the whole figure (a trial out of time is a timeout)
+
     def __init__(
         self,
         pieces: Sequence[Piece],
