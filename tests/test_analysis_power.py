@@ -28,3 +28,34 @@ def test_large_effects_approach_the_normal_approximation() -> None:
 def test_zero_effect_is_refused() -> None:
     with pytest.raises(ValueError, match="non-zero"):
         required_n(0.0)
+
+
+def test_pilot_effect_from_completed_trials_only() -> None:
+    import numpy as np
+    import pandas as pd
+
+    from study.analysis.power import pilot_comparison
+
+    rng = np.random.default_rng(3)
+    rows = []
+    for s in range(6):
+        for cond, mu in (("var", 0.015), ("lconst", 0.030)):
+            for rep in range(2):
+                trial = {"trial_id": f"S{s}-{cond}-r{rep}", "subject": f"S{s}", "condition": cond}
+                rows.append(
+                    {**trial, "training": False, "status": "completed", "e": mu + rng.normal(0, 0.004)}
+                )
+    table = pd.DataFrame(rows)
+    table.loc[table["trial_id"] == "S0-var-r0", ["status", "e"]] = ["limit", 0.5]  # cut short, far off
+    table.loc[table["trial_id"].isin(["S1-lconst-r0", "S1-lconst-r1"]), ["status", "e"]] = ["unstable", 0.0]
+    pilot = pilot_comparison(table, "e", "var", "lconst")
+    done = table[table["status"] == "completed"]
+    xa = done[done["condition"] == "var"].groupby("subject")["e"].mean()
+    xb = done[done["condition"] == "lconst"].groupby("subject")["e"].mean()
+    n1, n2 = len(xa), len(xb)
+    pooled = math.sqrt(((n1 - 1) * xa.var() + (n2 - 1) * xb.var()) / (n1 + n2 - 2))
+    g = (xa.mean() - xb.mean()) / pooled * (1 - 3 / (4 * (n1 + n2 - 2) - 1))  # Hedges (1981)
+    assert (pilot.comparison.n_a, pilot.comparison.n_b) == (6, 5)
+    assert pilot.comparison.effect == pytest.approx(g, rel=1e-12)
+    assert pilot.comparison.p == pytest.approx(stats.ttest_ind(xa, xb).pvalue, rel=1e-12)
+    assert pilot.n_left_out == {"var": 1, "lconst": 2} and pilot.n_measured == {"var": 12, "lconst": 12}

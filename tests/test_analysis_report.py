@@ -132,10 +132,12 @@ def test_report_of_a_study_resolves_the_blinded_codes(tmp_path: Path) -> None:
 
 def test_power_from_a_pilot(tmp_path: Path) -> None:
     run = tmp_path / "run"
-    _writing_results(run)
+    _writing_results(run, stopped=True)
     result = runner.invoke(app, ["power", str(run), "--metric", "length_error_m", "--compare", "var,lconst"])
     assert result.exit_code == 0, result.output
     assert "subjects needed per condition" in result.output
+    assert "left out (not completed or no value): var 1 of 10, lconst 2 of 10" in result.output
+    assert "5 and 4 subjects" in result.output  # S1 has no completed lconst trial
     bad = runner.invoke(app, ["power", str(run), "--metric", "nope", "--compare", "var,lconst"])
     assert bad.exit_code == 2 and "not a results column" in bad.output
     missing = runner.invoke(app, ["report", str(tmp_path / "empty")])

@@ -268,3 +268,20 @@ def test_table_i_cells() -> None:
     assert "h = 1, var < lconst (p = 0.0001; n = 5, 4)" in md
     assert "h = 1, var < zconst (p < 0.0001; n = 5, 4)" in md
     assert "| h = 0 (p = 0.0510; n = 5, 4) |" in md
+
+
+def test_the_writing_plans_commented_completion_example_parses(tmp_path: Path) -> None:
+    root = Path(__file__).resolve().parent.parent
+    text = (root / "analysis" / "writing-task.toml").read_text()
+    assert (
+        'trials = "completed"' in text
+        and load_plan(root / "analysis" / "writing-task.toml").trials == "completed"
+    )
+    lines = text.replace('metrics = ["time_s", "length_error_m"]\n', "").splitlines()
+    example = [ln.removeprefix("#   ") for ln in lines if ln.startswith("#   ")]  # the commented example
+    body = [ln for ln in lines if not ln.startswith("#")]
+    path = tmp_path / "plan.toml"
+    path.write_text("\n".join(body + example) + "\n")
+    plan = load_plan(path)
+    assert plan.metrics == ("time_s", "length_error_m", "completion")
+    assert plan.trials_for("completion") == "all" and plan.trials_for("time_s") == "completed"
