@@ -106,6 +106,7 @@ def test_report_statistics_are_scipys_on_the_completed_trials_and_say_what_was_l
     missing = pd.read_csv(out / "missing_subjects.csv")
     assert missing[["subject", "condition"]].values.tolist() == [["S1", "lconst"]]
     assert "| S1 | lconst | 2 | 1 unstable (vibration), 1 timeout |" in md  # reported, not dropped
+    assert "| S1 | lconst | 2 | 0 | n/a | n/a | n/a |" in md  # its per-subject row kept, no value
     assert "<td>S1</td>" in page and "1 unstable (vibration), 1 timeout" in page
     assert "n = var 5, hconst 5, lconst 4 subjects" in md  # figure caption of fig_error_vs_time
     assert "n = var 9, hconst 9, lconst 8 trials" in md and "n = var 9, hconst 9, lconst 8 trials" in page
@@ -142,6 +143,21 @@ def test_power_from_a_pilot(tmp_path: Path) -> None:
     assert bad.exit_code == 2 and "not a results column" in bad.output
     missing = runner.invoke(app, ["report", str(tmp_path / "empty")])
     assert missing.exit_code == 2
+
+
+def test_bad_input_is_refused_and_writes_nothing(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    _writing_results(run).drop(columns=["status"]).to_csv(run / "results.csv", index=False)
+    plan = str(ROOT / "analysis" / "writing-task.toml")
+    result = runner.invoke(app, ["report", str(run), "--plan", plan])
+    assert result.exit_code == 2 and f"{run / 'results.csv'}: no column status" in result.output
+    assert not (run / "report").exists()  # nothing written
+    _writing_results(tmp_path / "run2")
+    bad = tmp_path / "plan.toml"
+    bad.write_text('[analysis]\nmetrics = ["time_s"]\ncomparisons = [["var", "medium"]]\n')
+    result = runner.invoke(app, ["report", str(tmp_path / "run2"), "--plan", str(bad)])
+    assert result.exit_code == 2 and "condition 'medium' of the plan is not in the results" in result.output
+    assert not (tmp_path / "run2" / "report").exists()
 
 
 def test_report_of_a_writing_run_draws_every_figure_from_the_logs(tmp_path: Path) -> None:

@@ -55,9 +55,11 @@ def _n_text(counts: dict[str, int], what: str) -> str:
 
 
 def markdown(table: pd.DataFrame) -> str:
-    """A DataFrame as a Markdown table (numbers to 4 significant digits)."""
+    """A DataFrame as a Markdown table (numbers to 4 significant digits, no value as ``n/a``)."""
 
     def cell(v: object) -> str:
+        if v is None or v is pd.NA or (isinstance(v, float) and v != v):
+            return "n/a"
         return f"{v:.4g}" if isinstance(v, float) else str(v)
 
     head = "| " + " | ".join(map(str, table.columns)) + " |"
@@ -277,21 +279,25 @@ def _accounting_md(acc: Accounting) -> str:
 
 
 def write_report(folder: Path, plan: AnalysisPlan) -> Path:
-    """Write ``folder/report/`` (see the module docstring); returns the report folder."""
+    """Write ``folder/report/`` (see the module docstring); returns the report folder.
+
+    Every table is computed before anything is written: a plan that does not fit the results
+    (a condition or metric missing) leaves no report folder behind."""
     results, key, provenance = load_results(folder)
+    acc = account(results)
+    tt = ttests(results, plan)
+    t1 = table_i(tt)
+    force = ["mean_force_n"] if "mean_force_n" in results else []
+    metrics = tuple(dict.fromkeys([*plan.metrics, *force]))
+    per_subject, per_condition = summaries(results, metrics, plan)
     out = Path(folder) / "report"
     out.mkdir(exist_ok=True)
-    acc = account(results)
     acc.by_status.to_csv(out / "trials_by_status.csv", index=False)
     (out / "trials_by_status.md").write_text(markdown(acc.by_status))
     acc.left_out.to_csv(out / "left_out.csv", index=False)
     acc.missing.to_csv(out / "missing_subjects.csv", index=False)
-    tt = ttests(results, plan)
     tt.to_csv(out / "ttests.csv", index=False, float_format="%.6g")
-    t1 = table_i(tt)
     (out / "table_i.md").write_text(t1)
-    metrics = tuple(dict.fromkeys([*plan.metrics, "mean_force_n"]))
-    per_subject, per_condition = summaries(results, metrics, plan)
     per_subject.to_csv(out / "per_subject.csv", index=False, float_format="%.6g")
     per_condition.to_csv(out / "per_condition.csv", index=False, float_format="%.6g")
     (out / "per_subject.md").write_text(markdown(per_subject))
@@ -299,7 +305,8 @@ def write_report(folder: Path, plan: AnalysisPlan) -> Path:
     figures = []
     if {"time_s", "length_error_m"} <= set(per_subject.columns):
         figures.append(_figure_error_vs_time(per_subject, out))
-    figures.append(_figure_force(results, plan, out))
+    if force:
+        figures.append(_figure_force(results, plan, out))
     figures += _trial_figures(Path(folder), results, out)
     key_md = "\n".join(f"- `{c}` = {n}" for c, n in sorted(key.items())) or "- (not blinded)"
     prov_md = "\n".join(f"- {k}: `{v}`" for k, v in provenance.items())
