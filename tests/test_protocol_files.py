@@ -23,5 +23,19 @@ def test_protocol_loads_and_its_first_trial_runs(path: Path) -> None:
     subjects = sample_subjects(proto, resolve_cohort(proto))
     first = next(trials(proto, subjects))
     out = run_trial(first)
-    assert out.row["status"] in ("completed", "limit", "unstable"), out.row["reason"]
+    # At 0.5 s a task that must finish (guidance, writing) runs out of time: "timeout".
+    assert out.row["status"] in ("completed", "timeout", "limit", "unstable"), out.row["reason"]
     assert len(out.frame) > 0
+
+
+@pytest.mark.parametrize("robot", ["lwr4", "smartsix", "point"])
+def test_force_step_runs_on_every_robot_by_its_name_alone(robot: str) -> None:
+    """Posture and controller follow robot.name (per-robot tables and robot defaults)."""
+    proto = load_protocol(
+        PROTOCOLS[0].with_name("force-step.toml"), [f"robot.name={robot}", "duration_s=0.4"]
+    )
+    out = run_trial(next(trials(proto)))
+    assert out.row["status"] == "completed", out.row["reason"]
+    assert out.row["robot"] == robot
+    expected = {"lwr4": "impedance", "smartsix": "admittance", "point": "ideal-impedance"}[robot]
+    assert str(out.row["controller"]).startswith(expected)

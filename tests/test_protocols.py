@@ -206,6 +206,60 @@ def test_protocol_is_frozen() -> None:
             ("robot.q0_deg=0,30,0,-130,0,90,0",),
             ["robot.q0_deg has joint 4 = -130 deg outside the lwr4 limits [-120, 120]"],
         ),
+        (
+            MINIMAL.replace('"lwr4"', '"smartsix"'),
+            ("robot.q0_deg=0,0,-90,0,140,0",),
+            ["robot.q0_deg has joint 5 = 140 deg outside the smartsix limits [-130, 130]"],
+        ),
+        (  # per-robot tables: a posture pinned for a robot is checked against that robot ...
+            MINIMAL + "[robot.smartsix]\nq0_deg = [0, 30, 0, -60, 0, 90, 0]\n",
+            (),
+            [
+                "robot.smartsix.q0_deg = [0, 30, 0, -60, 0, 90, 0] is not 6 numbers in degrees, "
+                "one per joint of smartsix (got 7 values)"
+            ],
+        ),
+        (
+            MINIMAL,
+            ("robot.smartsix.q0_deg=0,30,0,-60,0,90,0",),
+            ["robot.smartsix.q0_deg = [0.0, 30.0", "(from --set)", "6 numbers", "of smartsix"],
+        ),
+        (
+            MINIMAL + "[robot.smartsix]\nq0_deg = [0, 0, -90, 0, 140, 0]\n",
+            (),
+            ["robot.smartsix.q0_deg has joint 5 = 140 deg outside the smartsix limits"],
+        ),
+        (  # ... and a posture in [robot] itself for every robot, with where to put another one
+            MINIMAL + "q0_deg = [0, 30, 0, -60, 0, 90, 0]\n",
+            ("robot.name=smartsix",),
+            ["robot.q0_deg = [0, 30, 0, -60, 0, 90, 0] is not 6 numbers", "in [robot.smartsix]"],
+        ),
+        (
+            MINIMAL + "[controller]\nkind = 'impedance'\n",
+            ("robot.name=smartsix",),
+            ["controller.kind = 'impedance' is not one of: admittance, trajectory", "[controller.smartsix]"],
+        ),
+        (
+            MINIMAL + "[controller.smartsix]\nkind = 'impedance'\n",
+            (),
+            ["controller.smartsix.kind = 'impedance' is not one of: admittance, trajectory"],
+        ),
+        (
+            MINIMAL + "[robot.ur5]\nq0_deg = [0, 0, 0, 0, 0, 0]\n",
+            (),
+            ["unknown table [robot.ur5]", "[robot.lwr4], [robot.smartsix], [robot.point]"],
+        ),
+        (
+            MINIMAL + "[robot.smartsix]\nname = 'lwr4'\n",
+            (),
+            ["unknown key robot.smartsix.name (the robot is chosen by robot.name)", "q0_deg, rigid"],
+        ),
+        (
+            MINIMAL + "[controller.lwr4]\nmass = 1.0\n",
+            (),
+            ["unknown key controller.lwr4.mass", "valid keys of [controller.lwr4]: kind, mass_kg"],
+        ),
+        (MINIMAL, ("robot.ur5.q0_deg=0",), ["--set robot.ur5.q0_deg: expected robot.KEY or robot.ROBOT.KEY"]),
         (  # malformed --set
             MINIMAL,
             ("controller.dci_mu",),
@@ -314,11 +368,12 @@ def test_lwr4_defaults() -> None:
     assert ROBOTS["smartsix"].joints == 6 and ROBOTS["smartsix"].control_rate_hz == 500.0
 
 
-def test_lwr4_joints_and_limits_match_the_robot_description() -> None:
-    from study.robots import lwr4
+@pytest.mark.parametrize("robot", ["lwr4", "smartsix"])
+def test_joints_and_limits_match_the_robot_description(robot: str) -> None:
+    from study.robots import lwr4, smartsix
 
-    links = lwr4.description().links
-    info = ROBOTS["lwr4"]
+    links = {"lwr4": lwr4, "smartsix": smartsix}[robot].description().links
+    info = ROBOTS[robot]
     assert info.joints == len(links)
     assert info.q_min_deg is not None and info.q_max_deg is not None
     for link, lo, hi in zip(links, info.q_min_deg, info.q_max_deg, strict=True):
@@ -377,7 +432,9 @@ def test_a_condition_is_checked_as_a_whole(tmp_path: Path) -> None:
 # Round trip
 
 
-@pytest.mark.parametrize("overrides", [(), ("conditions.slow.mass_scale_alpha=0.4",)])
+@pytest.mark.parametrize(
+    "overrides", [(), ("conditions.slow.mass_scale_alpha=0.4",), ("robot.name=smartsix",)]
+)
 def test_round_trip_to_dict_dump_toml_loads(tmp_path: Path, overrides: tuple[str, ...]) -> None:
     p = load_protocol(SHIPPED, overrides)
     doc = p.to_dict()
@@ -490,3 +547,111 @@ def test_a_condition_may_not_override_other_tables(tmp_path: Path) -> None:
     path.write_text(MINIMAL + "[conditions.a.subjects]\nn = 3\n")
     with pytest.raises(ProtocolError, match=r"conditions\.a\.subjects.*may override only: robot, force"):
         load_protocol(path)
+
+
+# Per-robot tables
+
+PER_ROBOT = (
+    MINIMAL
+    + """
+rigid = true
+[robot.lwr4]
+q0_deg = [10, 30, 0, -60, 0, 90, 0]
+[robot.smartsix]
+q0_deg = [5, -10, 5, 0, -50, 0]
+control_rate_hz = 250.0
+
+[controller]
+damping_ns_per_m = 40.0
+[controller.lwr4]
+null_space = "manipulability"
+[controller.smartsix]
+damping_ns_per_m = 80.0
+
+[conditions.soft]
+mass_kg = 2.0
+"""
+)
+
+
+def test_per_robot_tables_apply_to_their_robot_only(tmp_path: Path) -> None:
+    lwr = load(tmp_path, PER_ROBOT)
+    assert lwr.robot.q0_deg == (10.0, 30.0, 0.0, -60.0, 0.0, 90.0, 0.0)
+    assert lwr.robot.control_rate_hz == ROBOTS["lwr4"].control_rate_hz and lwr.robot.rigid is True
+    assert lwr.controller.null_space == "manipulability" and lwr.controller.damping_ns_per_m == (40.0,) * 3
+    six = load(tmp_path, PER_ROBOT, "robot.name=smartsix")
+    assert six.robot.q0_deg == (5.0, -10.0, 5.0, 0.0, -50.0, 0.0)
+    assert six.robot.control_rate_hz == 250.0 and six.robot.rigid is True  # [robot] keys for all
+    assert six.controller.damping_ns_per_m == (80.0,) * 3
+    # Robot-dependent keys no table pins for the Smart Six take its defaults.
+    info = ROBOTS["smartsix"]
+    c = six.controller
+    assert (c.kind, c.null_space, c.force_source) == (info.controller, info.null_space, info.force_source)
+    # Conditions start from the robot's resolved controller.
+    (soft,) = six.conditions
+    assert soft.controller == dataclasses.replace(c, mass_kg=(2.0, 2.0, 2.0))
+    point = load(tmp_path, PER_ROBOT, "robot.name=point")
+    assert point.robot.q0_deg == () and point.controller.kind == "impedance"
+
+
+def test_set_of_a_table_key_wins_over_the_files_per_robot_value(tmp_path: Path) -> None:
+    six = load(tmp_path, PER_ROBOT, "robot.name=smartsix", "robot.q0_deg=1,2,3,4,5,6")
+    assert six.robot.q0_deg == (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+    six = load(tmp_path, PER_ROBOT, "robot.name=smartsix", "controller.damping_ns_per_m=30")
+    assert six.controller.damping_ns_per_m == (30.0,) * 3
+    # A --set into a per-robot table changes that robot's entry only.
+    over = ("robot.smartsix.q0_deg=0,-5,5,0,-45,0", "controller.lwr4.null_space=none")
+    assert load(tmp_path, PER_ROBOT, *over).controller.null_space == "none"
+    six = load(tmp_path, PER_ROBOT, *over, "robot.name=smartsix")
+    assert six.robot.q0_deg == (0.0, -5.0, 5.0, 0.0, -45.0, 0.0)
+
+
+def test_force_step_follows_the_robot_it_is_switched_to() -> None:
+    """--set robot.name=smartsix alone: the admittance of 001 on the F/T sensor, the handle at P3."""
+    import numpy as np
+
+    from study.robots import smartsix
+
+    p = load_protocol(SHIPPED, ["robot.name=smartsix"])
+    info = ROBOTS["smartsix"]
+    assert (p.controller.kind, p.controller.null_space, p.controller.force_source) == (
+        "admittance",
+        info.null_space,
+        info.force_source,
+    )
+    # The posture is P3 of 001 Table 2 by the inverse kinematics (the file rounds to 1e-3 deg).
+    p3 = np.degrees(smartsix.table2_postures()["P3"])
+    np.testing.assert_allclose(p.robot.q0_deg, p3, atol=5e-4)
+    assert load_protocol(SHIPPED).robot.q0_deg == (0.0, 30.0, 0.0, -60.0, 0.0, 90.0, 0.0)
+
+
+@pytest.mark.parametrize("rigid", ["false", "true"])
+def test_force_step_runs_on_the_smartsix_with_its_admittance(rigid: str) -> None:
+    """The switched file runs: tool at P3 of 001 Table 2, the step answered at first order.
+
+    Reference: the F/T sensor sits between the flange and the 1 kg handle, so it reads the
+    applied force minus the handle's inertial force and the loop obeys (M + m_h) a + D v = F:
+    v = F / D (1 - exp(-t / T)), T = (1.1 + 1.0) / 20 = 105 ms, behind the joint position loop
+    whose lag is 1 / w_p = 16 ms (`study.robots.position_plant`). Final speed: F / D within
+    0.5 % (exp(-1 / 0.105) is 7e-5); 63 % of it at T + 1 / w_p = 121 ms within 12 ms (the 2 ms
+    period, the interpolation ramp and, on the elastic robot, one period of delay and the
+    compliance; measured 124 ms rigid, 130 ms elastic).
+    """
+    import numpy as np
+
+    from study.robots.smartsix import TABLE2_POSITIONS_M
+    from study.runner import build_plant_and_controller, run_trial, trials
+
+    p = load_protocol(SHIPPED, ["robot.name=smartsix", f"robot.rigid={rigid}"])
+    spec = next(trials(p))
+    plant, controller = build_plant_and_controller(spec, np.random.default_rng(0))
+    assert controller.name == "admittance" and plant.command_kind == "position"
+    np.testing.assert_allclose(plant.tool_state()[0], TABLE2_POSITIONS_M["P3"], atol=1e-4)
+    out = run_trial(spec)
+    row = out.row
+    assert (row["status"], row["robot"], row["controller"]) == ("completed", "smartsix", "admittance")
+    v_end = 5.0 / 20.0
+    assert row["final_speed_m_s"] == pytest.approx(v_end, rel=0.005)
+    t, v = out.frame["t_s"].to_numpy(), out.frame["vx_m_s"].to_numpy()
+    t63 = t[np.argmax(v >= v_end * (1.0 - math.exp(-1.0)))] - 0.2
+    assert t63 == pytest.approx((1.1 + 1.0) / 20.0 + 1.0 / (2.0 * math.pi * 10.0), abs=0.012)

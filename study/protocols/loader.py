@@ -23,6 +23,7 @@ from study.protocols.schema import (
     CONDITION_TABLES,
     NAME_PATTERN,
     NONE,
+    PER_ROBOT_TABLES,
     ROBOTS,
     Condition,
     ControllerSpec,
@@ -30,6 +31,8 @@ from study.protocols.schema import (
     Protocol,
     RobotInfo,
     RobotSpec,
+    check_controller_kind,
+    check_posture,
     fields_of,
     tables,
 )
@@ -278,10 +281,16 @@ class _Loader:
             self._check_condition_name(parts[1])
             cls, where = ControllerSpec, f"[{_CONDITIONS}.{parts[1]}] (those of [controller])"
         else:
-            if len(parts) != 2:
-                raise self.error(key, f"--set {key}: expected {parts[0]}.KEY")
-            cls, where = names[parts[0]], f"[{parts[0]}]"
+            per_robot = len(parts) == 3 and parts[0] in PER_ROBOT_TABLES and parts[1] in ROBOTS
+            if len(parts) != 2 and not per_robot:
+                expected = f"{parts[0]}.KEY"
+                if parts[0] in PER_ROBOT_TABLES:
+                    expected += f" or {parts[0]}.ROBOT.KEY (ROBOT: {', '.join(ROBOTS)})"
+                raise self.error(key, f"--set {key}: expected {expected}")
+            cls, where = names[parts[0]], f"[{'.'.join(parts[:-1])}]"
         infos = {info.name: info for info in fields_of(cls)}
+        if len(parts) == 3 and parts[0] == "robot":
+            infos.pop("name")  # the robot is chosen by robot.name, not in its own table
         if parts[-1] not in infos:
             valid = ", ".join(infos)
             raise self.error(key, f"unknown key {key} (from --set); valid keys of {where}: {valid}")
@@ -304,8 +313,15 @@ class _Loader:
                 valid = ", ".join([*(n for n, _, _ in tables()), _CONDITIONS])
                 raise self.error(name, f"unknown table [{name}]; valid tables: {valid}")
         raw = {name: self._table(doc, name) for name, _, _ in tables()}
+        per_robot = {}
+        for name in PER_ROBOT_TABLES:
+            raw[name], per_robot[name] = self._split_robot_tables(name, raw[name])
         (name_info,) = (info for info in fields_of(RobotSpec) if info.name == "name")
         robot = ROBOTS[self._field(name_info, raw["robot"], "robot", None)]
+        for name, by_robot in per_robot.items():
+            for robot_name, sub in by_robot.items():
+                self._check_robot_table(name, robot_name, sub)
+            raw[name] = self._with_robot_table(name, raw[name], by_robot.get(robot.name, {}))
         specs = {attr: self._spec(cls, raw[name], name, robot) for name, attr, cls in tables()}
         conditions = self._conditions(doc.get(_CONDITIONS), raw, robot)
         if not conditions:
@@ -318,6 +334,58 @@ class _Loader:
         )
         self._check(protocol, "")
         return protocol
+
+    def _split_robot_tables(
+        self, name: str, raw: dict[str, Any]
+    ) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
+        """Table ``name`` without its per-robot sub-tables, and those sub-tables by robot."""
+        base: dict[str, Any] = {}
+        subs: dict[str, dict[str, Any]] = {}
+        for key, value in raw.items():
+            if not isinstance(value, dict):
+                base[key] = value
+            elif key in ROBOTS:
+                subs[key] = value
+            else:
+                valid = ", ".join(f"[{name}.{r}]" for r in ROBOTS)
+                raise self.error(
+                    f"{name}.{key}", f"unknown table [{name}.{key}]; per-robot tables of [{name}]: {valid}"
+                )
+        return base, subs
+
+    def _check_robot_table(self, name: str, robot_name: str, sub: dict[str, Any]) -> None:
+        """Validate ``[name.robot_name]`` against that robot (joints, limits, controllers)."""
+        prefix = f"{name}.{robot_name}"
+        (cls,) = (c for n, _, c in tables() if n == name)
+        infos = {info.name: info for info in fields_of(cls)}
+        if name == "robot":
+            infos.pop("name")
+        robot = ROBOTS[robot_name]
+        for key, value in sub.items():
+            dotted = f"{prefix}.{key}"
+            if key not in infos:
+                hint = " (the robot is chosen by robot.name)" if name == "robot" and key == "name" else ""
+                raise self.error(
+                    dotted,
+                    f"unknown key {dotted}{self._origin(dotted)}{hint}; valid keys of [{prefix}]: "
+                    + ", ".join(infos),
+                )
+            try:
+                coerced = coerce(infos[key], value, robot)
+            except _BadValueError as e:
+                raise self.bad_value(dotted, value, str(e)) from None
+            try:
+                if name == "robot" and key == "q0_deg":
+                    check_posture(robot_name, coerced)
+                if name == "controller" and key == "kind":
+                    check_controller_kind(robot_name, coerced)
+            except FieldError as e:
+                raise self.error(dotted, f"{dotted} {e.message}{self._origin(dotted)}") from None
+
+    def _with_robot_table(self, name: str, base: dict[str, Any], sub: dict[str, Any]) -> dict[str, Any]:
+        """Base keys overridden by the selected robot's sub-table, except base keys from --set."""
+        mine = {k: v for k, v in sub.items() if f"{name}.{k}" not in self.overridden}
+        return {**base, **mine}
 
     def _table(self, doc: Mapping[str, Any], name: str) -> dict[str, Any]:
         raw = doc.get(name, {})
@@ -346,12 +414,25 @@ class _Loader:
             try:
                 return coerce(info, raw[info.name], robot)
             except _BadValueError as e:
-                raise self.bad_value(key, raw[info.name], str(e)) from None
+                raise self.bad_value(
+                    key, raw[info.name], str(e) + self._per_robot_hint(info, prefix, robot)
+                ) from None
         if info.param.robot_default is not None and robot is not None:
             return getattr(robot, info.param.robot_default)
         if info.default is dataclasses.MISSING:
             raise self.error(key, f"missing required key {key} ({describe(info, robot)})")
         return info.default
+
+    @staticmethod
+    def _per_robot_hint(info: FieldInfo, prefix: str, robot: RobotInfo | None) -> str:
+        """For a per-joint value of [robot]/[controller]: where a robot's own value goes."""
+        per_joint = info.kind == "vector" and info.length is None and not info.param.free_length
+        if not per_joint or prefix not in PER_ROBOT_TABLES or robot is None:
+            return ""
+        return (
+            f"; give the {robot.name} value in [{prefix}.{robot.name}], or leave {prefix}.{info.name} "
+            f"out for the {robot.name} default"
+        )
 
     def _check(self, spec: Any, prefix: str) -> None:
         try:

@@ -14,6 +14,13 @@ One generic validator (`study.protocols.loader`) walks these rules, so adding a 
 dataclass and one `table(...)` field on `Protocol`. Checks that involve several fields live in a
 spec's ``check`` method and raise `FieldError`.
 
+Per-robot tables. ``[robot]`` and ``[controller]`` (`PER_ROBOT_TABLES`) may hold sub-tables named
+after a robot, ``[robot.smartsix]``, ``[controller.lwr4]``: their keys apply only when
+``robot.name`` is that robot, over the same keys of the table itself. A key that depends on the
+robot (the posture, the controller kind, ...) and that the file sets in no table for the robot
+takes the robot's default (`ROBOTS`), so ``--set robot.name=...`` switches posture and controller
+with the robot. A ``--set`` of a key of the table itself wins over the file's per-robot value.
+
 Units are SI throughout; angles are in degrees only in fields whose name ends in ``_deg``.
 """
 
@@ -50,6 +57,9 @@ NullSpace = Literal["none", "manipulability", "dci"]
 ForceSource = Literal["residual", "sensor", "ideal"]
 Vec3 = tuple[float, float, float]
 
+PER_ROBOT_TABLES: Final = ("robot", "controller")
+"""Tables that may hold per-robot sub-tables, e.g. ``[robot.smartsix]``."""
+
 NONE: Final = "none"
 """The string that clears an optional entry (TOML has no null), in a file or in ``--set``."""
 
@@ -85,6 +95,9 @@ class RobotInfo:
 
 
 _LWR4_LIMITS_DEG = (170.0, 120.0, 170.0, 120.0, 170.0, 120.0, 170.0)
+# Smart Six joint ranges in the DH signs of `study.robots.smartsix` (tested against it).
+_SMARTSIX_MIN_DEG = (-170.0, -155.0, -170.0, -210.0, -130.0, -360.0)
+_SMARTSIX_MAX_DEG = (170.0, 85.0, 80.0, 210.0, 130.0, 360.0)
 
 ROBOTS: Final[dict[str, RobotInfo]] = {
     # KUKA LWR4 (seed 000): torque controlled through FRI at 1 kHz, joint-torque sensors, so the
@@ -104,14 +117,13 @@ ROBOTS: Final[dict[str, RobotInfo]] = {
     ),
     # Comau Smart Six (seed 001): position controlled by the C4G Open over a 2 ms link, an ATI
     # F/T sensor at the handle, an admittance filter around the joint position loops. q0: arm
-    # in front of the base with the wrist pointing down. Limits are checked once the robot
-    # model lands.
+    # in front of the base with the wrist pointing down (joint ranges: study.robots.smartsix).
     "smartsix": RobotInfo(
         name="smartsix",
         joints=6,
         q0_deg=(0.0, 0.0, -90.0, 0.0, 90.0, 0.0),
-        q_min_deg=None,
-        q_max_deg=None,
+        q_min_deg=_SMARTSIX_MIN_DEG,
+        q_max_deg=_SMARTSIX_MAX_DEG,
         control_rate_hz=500.0,
         controller="admittance",
         controller_kinds=("admittance", "trajectory"),
@@ -263,7 +275,8 @@ class ProtocolMeta:
 class RobotSpec:
     """The ``[robot]`` table: which arm, where it starts, how fast it is controlled.
 
-    Defaults per robot are in `ROBOTS`.
+    Defaults per robot are in `ROBOTS`; ``[robot.NAME]`` sub-tables set keys for one robot (see
+    the module docstring).
     """
 
     name: RobotName = param("Robot model")
@@ -276,15 +289,29 @@ class RobotSpec:
 
     def check(self) -> None:
         """The initial posture lies within the robot's joint limits."""
-        info = ROBOTS[self.name]
-        if info.q_min_deg is None or info.q_max_deg is None:
-            return
-        for i, (q, lo, hi) in enumerate(zip(self.q0_deg, info.q_min_deg, info.q_max_deg, strict=True)):
-            if not lo <= q <= hi:
-                raise FieldError(
-                    "q0_deg",
-                    f"has joint {i + 1} = {q:g} deg outside the {self.name} limits [{lo:g}, {hi:g}] deg",
-                )
+        check_posture(self.name, self.q0_deg)
+
+
+def check_posture(robot: str, q0_deg: tuple[float, ...]) -> None:
+    """Raise `FieldError` on ``q0_deg`` if a joint lies outside the limits of ``robot``."""
+    info = ROBOTS[robot]
+    if info.q_min_deg is None or info.q_max_deg is None:
+        return
+    for i, (q, lo, hi) in enumerate(zip(q0_deg, info.q_min_deg, info.q_max_deg, strict=True)):
+        if not lo <= q <= hi:
+            raise FieldError(
+                "q0_deg", f"has joint {i + 1} = {q:g} deg outside the {robot} limits [{lo:g}, {hi:g}] deg"
+            )
+
+
+def check_controller_kind(robot: str, kind: str) -> None:
+    """Raise `FieldError` on ``kind`` if ``robot`` does not support that controller."""
+    allowed = ROBOTS[robot].controller_kinds
+    if kind not in allowed:
+        raise FieldError(
+            "kind",
+            f"= {kind!r} is not one of: {', '.join(allowed)} (the controllers robot {robot!r} supports)",
+        )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -591,16 +618,20 @@ class Protocol:
                 "force.start_s",
                 f"= {self.force.start_s:g} must be < protocol.duration_s = {self.meta.duration_s:g}",
             )
-        allowed = ROBOTS[self.robot.name].controller_kinds
-        named = [("controller.kind", self.controller)]
-        named += [(f"conditions.{c.name}.kind", c.controller) for c in self.conditions]
-        for key, spec in named:
-            if spec.kind not in allowed:
-                raise FieldError(
-                    key,
-                    f"= {spec.kind!r} is not one of: {', '.join(allowed)} "
-                    f"(the controllers robot {self.robot.name!r} supports)",
+        name = self.robot.name
+        named = [("controller", self.controller)]
+        named += [(f"conditions.{c.name}", c.controller) for c in self.conditions]
+        for prefix, spec in named:
+            try:
+                check_controller_kind(name, spec.kind)
+            except FieldError as e:
+                hint = (
+                    f"; set it for this robot in [controller.{name}], or leave it out to use "
+                    f"{ROBOTS[name].controller!r}"
+                    if prefix == "controller"
+                    else ""
                 )
+                raise FieldError(f"{prefix}.kind", e.message + hint) from None
 
     def to_dict(self) -> dict[str, Any]:
         """The resolved document: defaults filled and overrides applied.
