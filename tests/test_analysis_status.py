@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from study.analysis.status import cause, left_out, status_summary, status_table
+from study.analysis.status import cause, left_out, missing_subjects, status_summary, status_table
 from study.control.safety import SafetyLimits, SafetyMonitor
 
 
@@ -31,6 +31,8 @@ def test_causes_of_the_monitors_reasons() -> None:
     assert cause("simulation diverged at t = 0.0040 s (non-finite joint state)") == "divergence"
     assert cause("ValueError: q0_deg has 7 values") == "ValueError"  # run_trial's failed reasons
     assert cause("task not finished in 120 s: 2.7 cm short of P2") == "task not finished"
+    timeout = "time-out: the task was not complete after the protocol's duration_s = 120 s"  # engine
+    assert cause(timeout) == ""  # the status `timeout` says it: "1 timeout", not "1 timeout (time-out)"
     assert cause("") == "" and cause(float("nan")) == ""
 
 
@@ -40,7 +42,7 @@ def _results() -> pd.DataFrame:
         ("S1-var-r02", "var", False, "limit", "joint limit: joint 6 at 120.4 deg"),
         ("S2-var-r01", "var", False, "limit", "joint limit: joint 6 at 121.0 deg"),
         ("S2-hconst-r01", "hconst", False, "unstable", "vibration index 9.12 > 8.0 for 0.3 s"),
-        ("S2-hconst-r02", "hconst", False, "timeout", ""),
+        ("S2-hconst-r02", "hconst", False, "timeout", "time-out: the task was not complete after 45 s"),
         ("S1-hconst-r01", "hconst", False, "completed", ""),
         ("S1-hconst-r02", "hconst", False, "paused", ""),  # a status string added later
         ("S1-var-t01", "var", True, "limit", "force limit: 258.6 N > 150.0 N"),  # training
@@ -91,3 +93,15 @@ def test_left_out_lists_each_measured_trial_that_did_not_complete() -> None:
 def test_missing_status_column_is_named() -> None:
     with pytest.raises(KeyError, match="no 'status' column"):
         status_summary(pd.DataFrame({"condition": ["a"]}))
+
+
+def test_missing_subjects_lists_pairs_without_a_completed_trial() -> None:
+    res = _results()
+    res = res[res["trial_id"] != "S1-hconst-r01"]  # S1 keeps only its 'paused' hconst trial
+    res = pd.concat([res, res.iloc[[0]].assign(trial_id="S3-var-r01", subject="S3")])  # S3: var only
+    missing = missing_subjects(res).set_index(["subject", "condition"])
+    assert set(missing.index) == {("S2", "var"), ("S2", "hconst"), ("S1", "hconst"), ("S3", "hconst")}
+    assert missing.loc[("S2", "var"), "statuses"] == "1 limit (joint 6)"  # S1-var-r01 completed: not listed
+    assert missing.loc[("S3", "hconst"), "statuses"] == "no measured trial"
+    assert missing.loc[("S3", "hconst"), "n_measured"] == 0
+    assert missing.loc[("S1", "hconst"), "statuses"] == "1 paused"

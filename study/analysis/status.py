@@ -32,6 +32,7 @@ _CAUSES: tuple[tuple[re.Pattern[str], str], ...] = tuple(
         (r"^vibration index", "vibration"),
         (r"^growing oscillation", "growing oscillation"),
         (r"^divergence|^simulation diverged", "divergence"),
+        (r"^time-?out\b", ""),  # the engine's timeout reason: the status says it all
         (r"^([A-Za-z_]\w*(Error|Exception|Interrupt))\b", r"\1"),
     )
 )
