@@ -281,7 +281,7 @@ class RobotSpec:
 
     name: RobotName = param("Robot model")
     q0_deg: tuple[float, ...] = param("Initial joint angles [deg], one per joint", robot_default="q0_deg")
-    rigid: bool = param("True: ideal rigid robot, all hardware effects off", False)
+    rigid: bool = param("True: ideal rigid robot (rigid joints and links), all hardware effects off", False)
     control_rate_hz: float = param("Control rate [Hz]", robot_default="control_rate_hz", gt=0.0)
     substeps: int | None = param(
         "Physics sub-steps per control period (None: the robot's default)", None, ge=1
