@@ -177,6 +177,7 @@ def _impedance(
     from dataclasses import replace
 
     from study.control.impedance import ImpedanceController, ImpedanceParams, desired_mass_from_alpha
+    from study.control.joint_limits import JointLimitAvoidance
     from study.control.observer import ObserverParams
 
     law = _law(c)
@@ -192,6 +193,7 @@ def _impedance(
         null_space_damping_nms_per_rad=c.null_space_damping_nms_per_rad,
         null_space_gain=c.null_space_gain,
         dci_mu=c.dci_mu,
+        joint_limits=JointLimitAvoidance(enabled=c.joint_limit_avoidance),
     )
     return ImpedanceController(model, params, dt, rng)
 

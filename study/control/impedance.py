@@ -13,6 +13,9 @@ appears explicitly because the corrected observer converges to tau_ext itself ra
 tau_ext - C dq (see the seed errata for eq. (6)). The null-space input u is the manipulability
 gradient, eq. (12), the negative DCI gradient, eq. (18), or zero; its norm is saturated at
 ``null_space_torque_max_nm`` (the DCI gradient reaches 50-180 per rad away from the optimum).
+To it is added, unsaturated, the joint-limit term of `study.control.joint_limits` (the gradient of
+a potential that acts only within a margin of each limit, Liegeois 1977), so that near a limit it
+outweighs the secondary task; it goes through the same projector and exerts no force at the tool.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from numpy.typing import NDArray
 
 from study.control.controller import Controller, ControlOutput
 from study.control.dci import dci, dci_gradient_from_trace, dci_weight_matrix
+from study.control.joint_limits import JointLimitAvoidance, joint_limit_torque
 from study.control.laws import ImpedanceLaw, evaluate_law_vector, law_vector
 from study.control.manipulability import det3, manipulability, manipulability_gradient
 from study.control.observer import MomentumObserver, ObserverParams
@@ -59,6 +63,9 @@ class ImpedanceParams:
             stay below 2 I_min / dt (I_min the smallest joint inertia, ~0.002 kg m^2 for the
             wrist), i.e. k_D < ~4 N m s/rad on the rigid LWR4, or the null space goes unstable.
         singular_threshold_per_kg: Eigenvalue of J M^-1 J^T below which the inverse is damped.
+        joint_limits: Joint-limit avoidance added to the null-space input (on by default: the
+            DCI task alone drove the LWR4's joint 6 into its 120 deg limit in the writing task,
+            see docs/acceptance.md).
     """
 
     law: ImpedanceLaw = field(default_factory=ImpedanceLaw)
@@ -71,6 +78,7 @@ class ImpedanceParams:
     dci_mu: float = 10.0
     null_space_torque_max_nm: float = 2.0
     singular_threshold_per_kg: float = 0.02
+    joint_limits: JointLimitAvoidance = field(default_factory=JointLimitAvoidance)
 
     def __post_init__(self) -> None:
         if self.force_source not in ("residual", "sensor", "ideal"):
@@ -218,9 +226,13 @@ def _observer_and_torque(
     damping_scale: float,
     u: FloatArray,
     u_max: float,
+    u_jl: FloatArray,
     k_d: float,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """Observer, force estimate, laws, null-space saturation and torque of eq. (6)-(10), fused."""
+    """Observer, force estimate, laws, null-space saturation and torque of eq. (6)-(10), fused.
+
+    The secondary-task input u is saturated in norm at ``u_max``, then the joint-limit torque
+    ``u_jl`` is added (not saturated: near a limit it must win over the secondary task)."""
     n = dq.shape[0]
     f_hat = np.zeros(3)
     tau_ext_hat = np.empty(n)
@@ -242,12 +254,13 @@ def _observer_and_torque(
     norm = np.sqrt(np.sum(u * u))
     if norm > u_max:
         u = u * (u_max / norm)
+    u = u + u_jl
     tau = impedance_torque(J, L, JdynT, jdot_dq, xd, f_hat, damping, mass, nle, tau_ext_hat, u, k_d, dq)
     return tau, f_hat, damping, mass
 
 
 # Layout of the controller's parameter vector and of the output buffer of `_control_step`.
-_THRESHOLD, _OBS_GAIN, _DT, _DAMPING_SCALE, _U_MAX, _K_D, _MU, _GAIN, _NULL_MODE, _RESIDUAL = range(10)
+_THRESHOLD, _OBS_GAIN, _DT, _DAMPING_SCALE, _U_MAX, _K_D, _MU, _GAIN, _NULL_MODE, _RESIDUAL, _JL_K = range(11)
 _NULL_MODES = {"none": 0.0, "manipulability": 1.0, "dci": 2.0}
 _OUT_EXTRA = 14  # f_hat, damping, mass (3 each), omega, m, reference (3, nan)
 
@@ -256,11 +269,12 @@ _OUT_EXTRA = 14  # f_hat, damping, mass (3 each), omega, m, reference (3, nan)
 def _control_step(
     tab: FloatArray, par: FloatArray, law: FloatArray, q: FloatArray, dq: FloatArray,
     tau_meas: FloatArray, f_meas: FloatArray, obs_r: FloatArray, obs_integral: FloatArray,
-    obs_p0: FloatArray, out: FloatArray,
+    obs_p0: FloatArray, jl_bounds: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
-    """One control step in one call: model pass, operational terms, null-space input, observer
-    and torque of eq. (6)-(18). Writes [tau (n), f_hat, damping, mass (3 each), omega, m,
-    reference (3, left nan)] into ``out``; the observer state is updated in place."""
+    """One control step in one call: model pass, operational terms, null-space input (secondary
+    task and joint-limit term), observer and torque of eq. (6)-(18). Writes [tau (n), f_hat,
+    damping, mass (3 each), omega, m, reference (3, left nan)] into ``out``; the observer state
+    is updated in place."""
     n = q.shape[0]
     M, nle, g, CT_dq, J6, bodies = model_pass(tab, q, dq)
     J = J6[:3].copy()
@@ -282,10 +296,11 @@ def _control_step(
         u = np.zeros(n)
         omega = dci(L, par[_MU])
         m = manipulability(J)
+    u_jl = joint_limit_torque(q, jl_bounds, par[_JL_K]) if par[_JL_K] > 0.0 else np.zeros(n)
     tau, f_hat, damping, mass = _observer_and_torque(
         par[_RESIDUAL] > 0.0, M, J, L, JdynT, jdot_dq, xd, nle, g, CT_dq, tau_meas, dq, f_meas,
         obs_r, obs_integral, obs_p0, par[_OBS_GAIN], par[_DT], law, par[_DAMPING_SCALE], u,
-        par[_U_MAX], par[_K_D],
+        par[_U_MAX], u_jl, par[_K_D],
     )  # fmt: skip
     out[:n] = tau
     out[n : n + 3] = f_hat
@@ -319,6 +334,7 @@ class ImpedanceController(Controller):
         self._law = law_vector(params.law)
         self._no_force = np.zeros(3)
         n = model.n
+        jl = params.joint_limits
         self._out = np.full(n + _OUT_EXTRA, np.nan)
         self._output = ControlOutput(
             command=self._out[:n], force_estimate_n=self._out[n : n + 3],
@@ -329,9 +345,11 @@ class ImpedanceController(Controller):
             [params.singular_threshold_per_kg, self.observer.K, dt_s, 1.0,
              params.null_space_torque_max_nm, params.null_space_damping_nms_per_rad, params.dci_mu,
              params.null_space_gain, _NULL_MODES[params.null_space],
-             1.0 if params.force_source == "residual" else 0.0],
+             1.0 if params.force_source == "residual" else 0.0,
+             jl.stiffness_nm_per_rad if jl.enabled else 0.0],
             dtype=np.float64,
         )  # fmt: skip
+        self._jl_bounds = jl.bounds(model.desc.q_min, model.desc.q_max)
 
     def reset(self, sensors: Sensors) -> None:
         terms = self.model.update(sensors.q, sensors.dq)
@@ -361,7 +379,7 @@ class ImpedanceController(Controller):
         par[_DAMPING_SCALE] = self.damping_scale
         _control_step(
             self.model.table, par, self._law, sensors.q, sensors.dq, sensors.tau_meas, f_meas,
-            obs.r, obs.integral, obs.p0, out,
+            obs.r, obs.integral, obs.p0, self._jl_bounds, out,
         )  # fmt: skip
         output.dci, output.manipulability = out[-5:-3].tolist()
         return output

@@ -349,6 +349,9 @@ class ControllerSpec:
     null_space_damping_nms_per_rad: float = param("Joint damping in the null space [N m s/rad]", 2.0, ge=0.0)
     null_space_gain: float = param("Gain of the null-space gradient step", 1.0, ge=0.0)
     dci_mu: float = param("Parameter mu of the DCI task function (> 1)", 10.0, gt=1.0)
+    joint_limit_avoidance: bool = param(
+        "Add a joint-limit term (active within 15 deg of a limit) to the null-space task", True
+    )
     force_source: ForceSource = param(
         "Where the controller's force estimate comes from", robot_default="force_source"
     )
