@@ -28,7 +28,9 @@ def test_metrics_from_logs_equal_the_runners(tmp_path: Path, file: str, override
     subjects = sample_subjects(proto, resolve_cohort(proto))
     metric_cols = ["time_s", "length_error_m", "path_length_m", "area_error_m2", "mean_force_n"]
     metric_cols += ["max_force_n", "work_j", "settle_force_sign_changes"]
+    metric_cols += ["undrawn_m", "centroid_offset_m", "task_completed"]  # issue 9 item 4
     checked = 0
+    undrawn = 0
     for _, row in table.iterrows():
         again = metrics_from_log(tmp_path / "run" / "trials" / f"{row['trial_id']}.mcap", proto, subjects)
         for col in metric_cols:
@@ -38,4 +40,8 @@ def test_metrics_from_logs_equal_the_runners(tmp_path: Path, file: str, override
                     col,
                 )
                 checked += 1
+                undrawn += col == "undrawn_m"
     assert checked >= len(table) * 3
+    if proto.meta.task == "writing":
+        assert undrawn == len(table)
+        assert table["undrawn_m"].between(0.0, table["reference_length_m"]).all()

@@ -7,6 +7,7 @@ import pytest
 
 from study.sim.sources import WrenchSource
 from study.subjects import PolylinePath, SpringIntent, Subject, SubjectParams, SubjectState
+from study.subjects.delay import DelayLine
 
 SQUARE = np.array([[0.5, 0, 0.3], [0.6, 0, 0.3], [0.6, 0.1, 0.3], [0.5, 0.1, 0.3], [0.5, 0, 0.3]])
 
@@ -105,3 +106,54 @@ def test_trained_subject_learns_the_resistance_of_the_robot(damping: float) -> N
     learned = sub.resistance_ns_per_m[1:3]  # at 0.05 and 0.1 m/s, where the tool spends its time
     assert np.all((0.4 * damping < learned) & (learned < 1.2 * damping))
     np.testing.assert_allclose(sub.feedforward(np.zeros(3)), 0.0)
+
+
+def test_the_subject_sets_off_only_once_it_sees_the_tool_ready() -> None:
+    """``start_when`` (the writing task: the pen on the paper) is judged on the seen tool, one
+    voluntary delay late; until then the plan stays at the start."""
+    p = SubjectParams()
+    dt = 1e-3
+    sub = Subject(p, SQUARE, np.random.default_rng(0), start_when=lambda x: bool(x[2] <= 0.3))
+    sub.reset(SQUARE[0] + [0, 0, 0.002], dt)
+    delay = DelayLine.steps(p.voluntary_delay_s, dt)
+    assert delay > 10
+    s_m = []
+    for k in range(300 + 2 * delay):
+        x = SQUARE[0] + [0, 0, 0.002 if k < 300 else -0.0001]  # the pen lands at step 300
+        sub.wrench(k * dt, x, np.zeros(3))
+        s_m.append(sub.plan.s_m)
+    assert max(s_m[: 300 + delay]) == 0.0 and s_m[300 + delay] > 0.0
+
+
+def _stiction_drive(sub: Subject, stiction_n: float, t_after_s: float = 6.0) -> float:
+    """The tool on a table (z fixed) as a quasi-static admittance with Coulomb stiction: it moves
+    only under a horizontal force above ``stiction_n``, at (|f| - stiction) / 30 N s/m. Returns
+    its closest approach to the path's end [m] within ``t_after_s`` after the plan finished."""
+    dt = 1e-3
+    x = sub.path.point(0.0)
+    sub.reset(x, dt)
+    closest = np.inf
+    for k in range(int(40.0 / dt)):
+        f = sub.wrench(k * dt, x, np.zeros(3)) * [1.0, 1.0, 0.0]
+        n = float(np.linalg.norm(f))
+        x = x + dt * (max(n - stiction_n, 0.0) / 30.0) * f / max(n, 1e-12)
+        if sub.finished:
+            closest = min(closest, float(np.linalg.norm(x - sub.path.point(sub.path.length))))
+            if k * dt > sub.completion_time_s + t_after_s:
+                break
+    return closest
+
+
+def test_the_subject_pushes_the_pen_on_to_the_end_past_stiction() -> None:
+    """With the arm's spring alone the tool stalls where K |gap| falls under the stiction
+    (1.5 N / ~210 N/m: 7 mm short; 6.4 mm measured without the push); the subject keeps pushing
+    the pen on to the end of the path, as at a corner (a writer closes the figure, issue 9 item
+    4), to within the writing task's completion tolerance (2 mm; 1.4 mm measured)."""
+    p = SubjectParams(motor_noise_cv=0.0, motor_noise_floor_n=0.0, tremor_amplitude_n=0.0)
+    sub = Subject(
+        p, SQUARE[:2], np.random.default_rng(0), repetition=5, hand="payload", view_normal=(0, 0, 1)
+    )
+    closest = _stiction_drive(sub, stiction_n=1.5)
+    k_along = float(sub.K[0, 0])  # the stroke runs along x
+    assert 1.5 / k_along > 0.006  # where the spring alone would leave the tool
+    assert closest < 0.002

@@ -441,7 +441,7 @@ class WritingSpec:
     )
     press_force_n: float = param("Downward force a subject keeps on the pen [N]", 2.0, ge=0.0)
     pen_down_tol_m: float = param("Pen counts as down within this height of the paper [m]", 0.0005, ge=0.0)
-    completion_tol_m: float = param("Distance to the end point that completes the path [m]", 0.01, gt=0.0)
+    completion_tol_m: float = param("Pen within this of the figure's end completes it [m]", 0.002, gt=0.0)
     friction: float = param("Coulomb friction of the marker on the paper", 0.2, ge=0.0)
 
     def check(self) -> None:

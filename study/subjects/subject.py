@@ -2,12 +2,17 @@
 
 Each control period `Subject.wrench`:
 
-1. perceives the tool position, its own force and its plan through the voluntary delay, and
+1. perceives the tool position, its own force and its plan through the voluntary delay (and,
+   given ``start_when``, does not set off along the path before it sees the tool ready, e.g. the
+   pen on the paper), and
    from the seen tool the two errors a writer sees: how far the pen is off the line under it
    (cross-track, the accuracy of 000) and how far it trails the plan along the path (lag);
 2. slows its pace when the cross-track error or its force grows (`HandTargetGenerator`), waits
    at each corner until it sees the pen there (pushing it on by an integral of the seen gap,
-   dropped when it goes on), and corrects its hand target across the path
+   dropped when it goes on), at the end of the path keeps pushing the pen on to the end point
+   the same way (a writer closes the figure; friction would otherwise stall the pen millimetres
+   short, where the arm's spring alone no longer moves it), and corrects its hand target across
+   the path
    from the cross-track error (an integral visual correction, clamped; never along the path,
    so a correction built on one stroke does not push the pen past the next corner);
 3. sets its co-contraction sigma from the cross-track error (or a schedule), low-passed and seen
@@ -107,6 +112,9 @@ class Subject(WrenchSource):
             sigma [s] (they change at the pace of the arm, not of the control loop).
         view_normal: Direction (3,) the subject does not judge errors along (the writing task:
             the vertical, the drawing is seen from above; None: errors are judged in 3-D).
+        start_when: Optional test of the seen (delayed) tool position (3,): the plan stays at the
+            path's start until it is True (the writing task: the pen seen on the paper; None: the
+            plan starts at once).
     """
 
     def __init__(
@@ -122,6 +130,7 @@ class Subject(WrenchSource):
         sigma_schedule: Callable[[float], float] | None = None,
         posture_period_s: float = 0.005,
         view_normal: ArrayLike | None = None,
+        start_when: Callable[[FloatArray], bool] | None = None,
     ) -> None:
         if hand not in ("grip", "payload"):
             raise ValueError(f"hand must be one of: grip, payload (got {hand!r})")
@@ -132,6 +141,7 @@ class Subject(WrenchSource):
         self.hand = hand
         self.sigma_schedule = sigma_schedule
         self.posture_period_s = posture_period_s
+        self.start_when = start_when
         n = None if view_normal is None else np.asarray(view_normal, dtype=float)
         self._view_n = None if n is None else n / np.linalg.norm(n)
         self._shoulder_given = None if shoulder_m is None else np.asarray(shoulder_m, dtype=float)
@@ -186,6 +196,7 @@ class Subject(WrenchSource):
         self._tremor_dir = d / np.linalg.norm(d)
         self._tremor_phase = float(self.rng.uniform(0.0, 2.0 * math.pi))
         self.completion_time_s = math.nan
+        self.started = self.start_when is None
         self._posture_steps = max(1, int(round(self.posture_period_s / dt_s)))
         self._k = 0
         self._seen_in = np.zeros(13)
@@ -210,8 +221,11 @@ class Subject(WrenchSource):
         slow = 1.0 / ((1.0 + (e / p.error_tolerance_m) ** 2) * (1.0 + over**4))
         to_plan = self._in_view(self.planned - seen[0:3])
         ready = float(to_plan @ to_plan) < p.corner_tolerance_m**2 or self._dwell_s >= MAX_DWELL_S
-        self.planned, self.planned_v = self.plan.step(dt, slow, ready)
-        if self.plan.holding:  # push the pen on to the corner (past friction and a weak spring)
+        if not self.started and self.start_when is not None:
+            self.started = self.start_when(seen[0:3])
+        if self.started:
+            self.planned, self.planned_v = self.plan.step(dt, slow, ready)
+        if self.plan.holding or self.plan.finished:  # push the pen on to the corner / the end
             self._dwell_s += dt
             self.corner_push += (dt * p.visual_gain_per_s) * to_plan
         else:

@@ -4,9 +4,13 @@ Everything here reads the documented per-trial columns (tool point and human for
 frame, SI units), so a trial logged on a real robot is scored by the same code.
 
 * execution time H: from pen-down to completion (000 Section VII-B);
-* length error e = |l_d - l_e|, eq. (21) of 000, with l_e the length drawn while the pen is down;
+* length error e = |l_d - l_e|, eq. (21) of 000, with l_e the length of the ink: the sum of the
+  pen-down stretches only (a move with the pen lifted draws nothing, so it adds nothing to l_e);
+* the undrawn part of the figure: the arc length of the reference that no pen-down stretch
+  traced (pen-up gaps and whatever is left at the end), from the pen's progress along the figure;
 * area between the reference and the drawn path (integral of the distance to the reference along
-  the drawn path) and the offset of the two centroids (the "more accurate measures" of 000);
+  the pen-down stretches) and the offset of the two centroids (the "more accurate measures" of
+  000);
 * contact-force norm (mean, max) and the work W done by the human (integral of the positive part
   of F . v, 001 Table 7);
 * an oscillation indicator: the 95th percentile of the vibration index while the tool is slow
@@ -37,6 +41,7 @@ class TaskMetrics:
     length_error_m: float
     path_length_m: float
     reference_length_m: float
+    undrawn_m: float
     area_error_m2: float
     centroid_offset_m: float
     mean_force_n: float
@@ -48,31 +53,86 @@ class TaskMetrics:
         return asdict(self)
 
 
-def polyline_length(points: FloatArray) -> float:
-    """Length of a polyline (k, d) [m]."""
-    if len(points) < 2:
-        return 0.0
-    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+PROGRESS_WINDOW = 40
+"""How many reference samples ahead of the last progress point the pen's progress may move in
+one row (40 samples of 1 mm: far more than the pen moves in a control period, few enough to keep
+the figure's self-approaches, e.g. its start and end, apart)."""
 
 
-def curve_centroid(points: FloatArray) -> FloatArray:
-    """Length-weighted centroid of a polyline (k, d)."""
+def drawn_steps(points: FloatArray, pen_down: NDArray[np.bool_] | None = None) -> FloatArray:
+    """Length of each step k -> k + 1 of a polyline (k, d), (k - 1,) [m]; zero for a step that
+    does not have the pen down at both ends (it leaves no ink). ``pen_down`` None: every step."""
     if len(points) < 2:
-        return points.mean(axis=0) if len(points) else np.full(points.shape[1], np.nan)
-    mids = 0.5 * (points[1:] + points[:-1])
-    w = np.linalg.norm(np.diff(points, axis=0), axis=1)
+        return np.zeros(0)
+    ds = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    if pen_down is None:
+        return ds
+    if len(pen_down) != len(points):
+        raise ValueError(f"pen_down has {len(pen_down)} flags for {len(points)} points")
+    down = np.asarray(pen_down, dtype=bool)
+    return np.where(down[1:] & down[:-1], ds, 0.0)
+
+
+def polyline_length(points: FloatArray, pen_down: NDArray[np.bool_] | None = None) -> float:
+    """Length of a polyline (k, d) [m]: with ``pen_down``, of its pen-down stretches only (l_e of
+    eq. (21) of 000: the points on either side of a pen-up gap are not joined)."""
+    return float(drawn_steps(points, pen_down).sum())
+
+
+def curve_centroid(points: FloatArray, pen_down: NDArray[np.bool_] | None = None) -> FloatArray:
+    """Length-weighted centroid of a polyline (k, d) (with ``pen_down``: of its pen-down
+    stretches); the mean of the pen-down points if they draw no length, nan if there are none."""
+    keep = np.ones(len(points), dtype=bool) if pen_down is None else np.asarray(pen_down, dtype=bool)
+    w = drawn_steps(points, pen_down)
     if w.sum() == 0:
-        return points.mean(axis=0)
+        return points[keep].mean(axis=0) if keep.any() else np.full(points.shape[1], np.nan)
+    mids = 0.5 * (points[1:] + points[:-1])
     return (mids * w[:, None]).sum(axis=0) / w.sum()
 
 
-def deviation_area(drawn: FloatArray, reference: FloatArray) -> float:
-    """Integral over the drawn polyline of its distance to the reference polyline [m^2] (2-D)."""
-    if len(drawn) < 2:
+def deviation_area(
+    drawn: FloatArray, reference: FloatArray, pen_down: NDArray[np.bool_] | None = None
+) -> float:
+    """Integral over the drawn polyline (with ``pen_down``: its pen-down stretches) of its
+    distance to the reference polyline [m^2] (2-D)."""
+    ds = drawn_steps(drawn, pen_down)
+    if not ds.any():
         return 0.0
     d = np.array([_distance_to_polyline(p, reference) for p in drawn])
-    ds = np.linalg.norm(np.diff(drawn, axis=0), axis=1)
     return float((0.5 * (d[1:] + d[:-1]) * ds).sum())
+
+
+def advance_progress(samples_xy: FloatArray, i0: int, p_xy: FloatArray, window: int = PROGRESS_WINDOW) -> int:
+    """The pen's progress along a sampled reference (k, 2): the index of the sample closest to
+    ``p_xy`` among the ``window`` samples from ``i0`` on (never backwards)."""
+    ahead = samples_xy[i0 : i0 + window]
+    return i0 + int(np.argmin(np.sum((ahead - p_xy[:2]) ** 2, axis=1)))
+
+
+def progress_indices(samples_xy: FloatArray, xy: FloatArray, start: int = 0) -> NDArray[np.int_]:
+    """`advance_progress` over a pen track (n, 2) from sample ``start``: one index per row (n,)."""
+    out = np.empty(len(xy), dtype=int)
+    i = start
+    for k, p in enumerate(xy):
+        i = advance_progress(samples_xy, i, p)
+        out[k] = i
+    return out
+
+
+def undrawn_length(
+    samples_xy: FloatArray, xy: FloatArray, pen_down: NDArray[np.bool_] | None = None
+) -> float:
+    """Arc length of the reference (k, 2) that the pen track (n, 2) did not trace with the pen
+    down [m]: the reference length minus the progress made over pen-down steps (pen-up gaps,
+    and the part before the first and after the last pen-down point, count as undrawn)."""
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(samples_xy, axis=0), axis=1))])
+    if len(xy) == 0:
+        return float(s[-1])
+    ds = np.diff(s[progress_indices(samples_xy, xy)])
+    if pen_down is not None:
+        down = np.asarray(pen_down, dtype=bool)
+        ds = ds[down[1:] & down[:-1]]
+    return float(s[-1] - ds.sum())
 
 
 def _distance_to_polyline(p: FloatArray, poly: FloatArray) -> float:
@@ -107,7 +167,8 @@ def path_metrics(
 
     Args:
         frame: Trial time series (columns of `study.sim.recorder.COLUMNS`).
-        reference_xy: The reference path sampled densely on its plane, (k, 2) [m].
+        reference_xy: The reference path sampled densely on its plane, in the order it is
+            traced, (k, 2) [m].
         t_pen_down_s: Time the pen touched the paper (nan: never).
         t_complete_s: Time the path was completed (nan: never; the trial end is used).
         pen_down: Per-row pen contact flags (None: every row of the segment counts).
@@ -116,16 +177,15 @@ def path_metrics(
     l_d = polyline_length(reference_xy)
     if not math.isfinite(t_pen_down_s) or frame.empty:
         nan = float("nan")
-        return TaskMetrics(nan, nan, nan, l_d, nan, nan, nan, nan, nan, nan)
+        return TaskMetrics(nan, nan, nan, l_d, l_d, nan, nan, nan, nan, nan, nan)
     end = t_complete_s if math.isfinite(t_complete_s) else float(frame["t_s"].iloc[-1])
-    seg = _segment(frame, t_pen_down_s, end)
+    t = frame["t_s"].to_numpy()
+    rows = (t >= t_pen_down_s) & (t <= end)
+    seg = frame[rows]
     xy = seg[["x_m", "y_m"]].to_numpy()
-    if pen_down is not None:
-        mask = pen_down[(frame["t_s"] >= t_pen_down_s).to_numpy() & (frame["t_s"] <= end).to_numpy()]
-        drawn = xy[mask]
-    else:
-        drawn = xy
-    l_e = polyline_length(drawn)
+    down = None if pen_down is None else np.asarray(pen_down, dtype=bool)[rows]
+    l_e = polyline_length(xy, down)
+    inked = np.ones(len(xy), dtype=bool) if down is None else down
     f = seg[FORCE].to_numpy()
     v = seg[VEL].to_numpy()
     fn = np.linalg.norm(f, axis=1) if len(f) else np.zeros(1)
@@ -138,9 +198,10 @@ def path_metrics(
         length_error_m=abs(l_d - l_e),
         path_length_m=l_e,
         reference_length_m=l_d,
-        area_error_m2=deviation_area(drawn, reference_xy),
-        centroid_offset_m=float(np.linalg.norm(curve_centroid(drawn) - curve_centroid(reference_xy)))
-        if len(drawn)
+        undrawn_m=undrawn_length(reference_xy, xy, down),
+        area_error_m2=deviation_area(xy, reference_xy, down),
+        centroid_offset_m=float(np.linalg.norm(curve_centroid(xy, down) - curve_centroid(reference_xy)))
+        if inked.any()
         else float("nan"),
         mean_force_n=float(fn.mean()),
         max_force_n=float(fn.max()),

@@ -137,16 +137,18 @@ class PlanarPath:
         return float(np.linalg.norm(self.point(0.0) - self.end)) < tol_m
 
     def sample(self, ds_m: float = 0.001) -> FloatArray:
-        """Points every ``ds_m`` along the path (and the end point), (k, 3)."""
-        n = max(int(math.ceil(self._length / ds_m)), 1)
-        return np.array([self.point(s) for s in np.linspace(0.0, self._length, n + 1)])
+        """Points at most ``ds_m`` apart along the path, on every sharp corner and both ends,
+        (k, 3) (at the arc lengths `arc_grid` gives)."""
+        return np.array([self.point(s) for s in arc_grid(self._length, self.corner_s, ds_m)])
 
-    def project(self, x: FloatArray, samples: FloatArray | None = None) -> tuple[float, float]:
-        """Arc length of the closest path point to x (in the plane) and the distance to it [m]."""
-        pts = self.sample() if samples is None else samples
+    def project(self, x: FloatArray, ds_m: float = 0.001) -> tuple[float, float]:
+        """Arc length of the closest sample (``ds_m`` apart) to x (in the plane) and the distance
+        to it [m]."""
+        s = arc_grid(self._length, self.corner_s, ds_m)
+        pts = np.array([self.point(u) for u in s])
         d = np.linalg.norm(pts[:, :2] - np.asarray(x, dtype=float)[:2], axis=1)
         i = int(np.argmin(d))
-        return float(i * self._length / (len(pts) - 1)), float(d[i])
+        return float(s[i]), float(d[i])
 
 
 #: The default closed writing figure, in a 0.20 m x 0.15 m box (lengths at scale 1).
@@ -163,6 +165,21 @@ WRITING_PIECES = (
     Piece("arc", radius_m=0.05, sweep_deg=90.0),
     Piece("line", length_m=0.10),
 )
+
+
+def arc_grid(length_m: float, breaks_s: Sequence[float], ds_m: float = 0.001) -> FloatArray:
+    """Arc lengths from 0 to ``length_m`` at most ``ds_m`` apart, evenly spaced between
+    consecutive ``breaks_s`` (sharp corners), which are all on the grid: a polyline through these
+    points is exactly as long as the path's lines (and within (ds/R)^2 / 24 of its arcs of radius
+    R), whereas one through uniform samples cuts every corner."""
+    if ds_m <= 0:
+        raise ValueError(f"sample spacing must be > 0, got {ds_m}")
+    edges = sorted({0.0, float(length_m), *(float(b) for b in breaks_s if 0.0 < b < length_m)})
+    parts = [
+        np.linspace(a, b, max(int(math.ceil((b - a) / ds_m - 1e-9)), 1) + 1)[:-1]
+        for a, b in zip(edges[:-1], edges[1:], strict=True)
+    ]
+    return np.r_[np.concatenate(parts), float(length_m)]
 
 
 def scaled(pieces: Sequence[Piece], scale: float) -> tuple[Piece, ...]:

@@ -3,14 +3,19 @@
 The path (lines, arcs, sharp corners; `study.tasks.path`) lies on a horizontal sheet of paper a
 few millimetres below the pen tip's initial position. Each subject starts at the point of the
 closed figure it prefers (000 Section VII-B), placed under the pen, presses the pen on the paper
-and traces the figure once, back to its starting point. Pen-down is the first contact with the
-paper; completion is the pen back within ``completion_tol_m`` of the start after going round.
-Execution time H runs from pen-down to completion; the length error is eq. (21) of 000.
+and, once it sees the pen there, traces the figure once, back to its starting point.
+
+* Pen-down is the first contact with the paper.
+* Completion is the whole figure traced: the pen, down on the paper, has progressed along the
+  figure to within ``completion_tol_m`` of its end (the start point, after going round) and is
+  within ``completion_tol_m`` of that point.
+* Execution time H runs from pen-down to completion; the length error is eq. (21) of 000 over
+  the pen-down stretches; ``undrawn_m`` is the part of the figure the ink does not cover (pen-up
+  gaps, and what is left at the start and the end; `study.tasks.metrics`).
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -20,12 +25,15 @@ from numpy.typing import NDArray
 from study.sim.sources import WrenchSource
 from study.subjects.params import SubjectParams
 from study.subjects.subject import Subject
-from study.tasks.metrics import path_metrics
-from study.tasks.path import Piece, PlanarPath
+from study.tasks.metrics import advance_progress, path_metrics
+from study.tasks.path import Piece, PlanarPath, arc_grid
 from study.tasks.table import Table
 from study.tasks.task import TrialTask
 
 FloatArray = NDArray[np.float64]
+
+SAMPLE_SPACING_M = 0.001
+"""Spacing of the reference samples the pen's progress and the metrics are measured on [m]."""
 
 
 class LoopFrom:
@@ -59,9 +67,13 @@ class LoopFrom:
         inner = [c for c in corners if 1e-6 < c < self._length - 1e-6]
         return [0.0, *inner, self._length]
 
+    def sample_s(self, ds_m: float = 0.001) -> FloatArray:
+        """Arc lengths at most ``ds_m`` apart with every sharp corner and both ends (`arc_grid`)."""
+        return arc_grid(self._length, self.via_s(), ds_m)
+
     def sample(self, ds_m: float = 0.001) -> FloatArray:
-        n = max(int(math.ceil(self._length / ds_m)), 1)
-        return np.array([self.point(s) for s in np.linspace(0.0, self._length, n + 1)])
+        """The points at `sample_s`, (k, 3)."""
+        return np.array([self.point(s) for s in self.sample_s(ds_m)])
 
 
 class _SubjectWithPress(WrenchSource):
@@ -111,7 +123,7 @@ class WritingTask(TrialTask):
         scale: float = 1.0,
         press_force_n: float = 2.0,
         pen_down_tol_m: float = 0.0005,
-        completion_tol_m: float = 0.01,
+        completion_tol_m: float = 0.002,
         friction: float = 0.2,
         law: str = "min_jerk",
         hand: str = "grip",
@@ -129,6 +141,7 @@ class WritingTask(TrialTask):
         figure = PlanarPath(tuple(offset), heading_deg, scaled(pieces, scale), z_paper)
         self.path = LoopFrom(figure, s0)
         self.table = Table(z_paper, friction=friction)
+        self.pen_down_tol_m = pen_down_tol_m
         self.subject = Subject(
             params,
             self.path,  # type: ignore[arg-type]
@@ -137,11 +150,12 @@ class WritingTask(TrialTask):
             law=law,
             hand=hand,  # type: ignore[arg-type]
             view_normal=(0.0, 0.0, 1.0),
+            start_when=self.on_paper,
         )
         self.source = _SubjectWithPress(self.subject, press_force_n)
-        self.pen_down_tol_m = pen_down_tol_m
         self.completion_tol_m = completion_tol_m
-        self.samples = self.path.sample(0.001)
+        self.samples_s = self.path.sample_s(SAMPLE_SPACING_M)
+        self.samples = np.array([self.path.point(s) for s in self.samples_s])
         self._progress_i = 0
         self._pen_down = False
         self._was_down = False
@@ -156,8 +170,12 @@ class WritingTask(TrialTask):
     def environment(self, t_s: float, x: FloatArray, v: FloatArray) -> FloatArray:
         return self.table.force(x, v)
 
+    def on_paper(self, x: FloatArray) -> bool:
+        """The pen at ``x`` touches the paper (within ``pen_down_tol_m``)."""
+        return self.table.in_contact(x, self.pen_down_tol_m)
+
     def update(self, t_s: float, x: FloatArray, v: FloatArray) -> bool:
-        down = self.table.in_contact(x, self.pen_down_tol_m)
+        down = self.on_paper(x)
         if down and not self._pen_down:
             self._pen_down = True
             self.event(t_s, "pen_down")
@@ -166,17 +184,20 @@ class WritingTask(TrialTask):
         self._was_down = down
         if not self._pen_down:
             return False
-        # progress: closest sample ahead of the last one (a window keeps the figure's self-
-        # approaches, e.g. start and end, apart)
-        i0 = self._progress_i
-        window = self.samples[i0 : i0 + 40, :2]
-        i = i0 + int(np.argmin(np.sum((window - x[:2]) ** 2, axis=1)))
-        self._progress_i = i
-        near_end = float(np.hypot(*(x[:2] - self.samples[-1, :2]))) < self.completion_tol_m
-        if i >= len(self.samples) - 1 - int(self.completion_tol_m / 0.001) and near_end:
+        # progress: closest sample ahead of the last one (`advance_progress`)
+        self._progress_i = advance_progress(self.samples[:, :2], self._progress_i, x)
+        if down and self.traced(x):
             self.event(t_s, "complete")
             return True
         return False
+
+    def traced(self, x: FloatArray) -> bool:
+        """The pen at ``x`` has gone round the whole figure: its progress is within
+        ``completion_tol_m`` of the end (in arc length) and it is within ``completion_tol_m`` of
+        the end point (in the plane)."""
+        left_m = self.path.length - float(self.samples_s[self._progress_i])
+        near_end = float(np.hypot(*(x[:2] - self.samples[-1, :2]))) <= self.completion_tol_m
+        return left_m <= self.completion_tol_m + 1e-12 and near_end
 
     def reference_point(self) -> FloatArray:
         """The point of the figure the pen has reached (its progress along the path)."""
