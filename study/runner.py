@@ -56,7 +56,7 @@ from study.tasks.task import TrialTask
 #: Columns of results.csv, in order (task-specific metrics follow them).
 RESULT_COLUMNS = (
     "trial_id", "subject", "condition", "repetition", "training", "status", "reason",
-    "time_s", "length_error_m", "path_length_m", "reference_length_m", "area_error_m2",
+    "time_s", "length_error_m", "path_length_m", "reference_length_m", "undrawn_m", "area_error_m2",
     "centroid_offset_m", "mean_force_n", "max_force_n", "work_j", "oscillation_index",
     "robot", "controller", "seed", "sim_duration_s", "wall_s", "real_time_factor", "steps",
     "max_vibration_index",
