@@ -11,7 +11,8 @@ from study.protocols import load_protocol
 from study.protocols.schema import GuidanceSpec
 from study.robots import smartsix
 from study.robots.model import ControlModel
-from study.runner import trials
+from study.runner import resolve_cohort, run_trial, sample_subjects, trials
+from study.subjects.visual_gain import adapted_visual_gain
 from study.tasks import guidance
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -69,3 +70,46 @@ def test_wrong_start_posture_names_the_right_one() -> None:
     spec = next(iter(trials(proto)))
     with pytest.raises(ValueError, match="robot.q0_deg"):
         guidance.build(spec, _AtP1(), np.random.default_rng(0))  # type: ignore[arg-type]
+
+
+# 001 Table 7: maximum force and work of the hands-on task simulated with the arm model at the
+# minimum stable damping D = 41 N s/m (the P3 row of the P2-P3-P4 table at M = 25 kg, Table 6,
+# which is p234-m25's damping along the path): F_max = 6.07 N, W = 6.45 J ("a definitely little
+# effort"); the lower dampings of the table need 4.10-4.55 N.
+TABLE7_F_MAX_N = 6.07
+TABLE7_WORK_J = 6.45
+
+
+def test_p234_guidance_finishes_with_the_effort_of_001_table7() -> None:
+    proto = load_protocol(ROOT / "protocols" / "linear-guidance.toml", ["subjects.n=1", "duration_s=40"])
+    assert proto.spec(proto.conditions[2], "guidance").path == "P2-P3-P4"
+    assert proto.conditions[2].controller.damping_ns_per_m[1] == 41.0  # Table 7's first row
+    spec = next(
+        s for s in trials(proto, sample_subjects(proto, resolve_cohort(proto))) if s.condition_index == 2
+    )
+    out = run_trial(spec)
+    row = out.row
+    assert row["status"] == "completed", row["reason"]
+    assert list(out.events["name"]) == ["start", "complete"]
+    assert float(row["closest_P2_m"]) < 0.01 and float(row["closest_P4_m"]) < 0.01  # both ends reached
+    assert TABLE7_F_MAX_N / 3 < float(row["max_force_n"]) < 3 * TABLE7_F_MAX_N  # the same order
+    assert float(row["work_j"]) < TABLE7_WORK_J  # no more effort than the seed calls little
+    assert float(row["visual_gain_per_s"]) < spec.subject.visual_gain_per_s  # type: ignore[union-attr]
+
+
+def test_guidance_subject_adapts_its_visual_gain_and_ignores_the_vertical() -> None:
+    proto = load_protocol(ROOT / "protocols" / "linear-guidance.toml", ["subjects.n=1"])
+    spec = next(
+        s for s in trials(proto, sample_subjects(proto, resolve_cohort(proto))) if s.condition_index == 2
+    )
+    task = guidance.build(spec, _AtP3(), np.random.default_rng(0))
+    axes = guidance.guided_axes(task.path, spec.subject, (25.0,) * 3, (72.0, 41.0, 72.0))  # type: ignore[arg-type]
+    # across P2-P3-P4 (a line along y) the subject corrects along x: the x virtual mass and damping
+    assert {(a.tool_mass_kg, a.tool_damping_ns_per_m) for a in axes} == {(25.0, 72.0)}
+    assert task.subject.params.visual_gain_per_s == adapted_visual_gain(spec.subject, axes)  # type: ignore[arg-type]
+    assert task.subject._in_view(np.array([0.01, 0.02, 0.03])) == pytest.approx([0.01, 0.02, 0.0])
+
+
+class _AtP3:
+    def tool_state(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.array(smartsix.TABLE2_POSITIONS_M["P3"]), np.zeros(3)

@@ -19,12 +19,21 @@ A condition may pick the path by the first token of its name (``p135-...``, ``p2
 The subject's shoulder and stiffness reference are placed at P3 (001 Section 5.1: the arm model
 is identified around the five postures, the Table 4 quadratics re-centred on P3), not at the
 path's start.
+
+The subject follows the laser spot the handle projects on the floor (001 Section 5.3): it sees
+the handle's horizontal position only (errors along the vertical are not seen), and it adapts
+the gain of its visual correction to the virtual tool it guides
+(`study.subjects.visual_gain.adapted_visual_gain`, on the horizontal directions across the path
+at points along it, the arm relaxed and fully co-contracted): with the writing-task gain of
+1-3 1/s the correction loop oscillates across the path against the 25-50 kg virtual masses of
+001 (a 0.5 Hz, 40 N oscillation along P2-P3-P4 at D_x = 72 N s/m; docs/acceptance.md).
 """
 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from dataclasses import replace
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 import pandas as pd
@@ -33,9 +42,11 @@ from numpy.typing import NDArray
 from study.protocols.schema import GuidanceSpec
 from study.robots.plant import Plant
 from study.robots.smartsix import TABLE2_POSITIONS_M, handle_orientation, solve_ik, table2_postures
+from study.subjects.arm import principal_frame
 from study.subjects.params import SubjectParams
 from study.subjects.path import Path, PolylinePath
-from study.subjects.subject import Subject
+from study.subjects.subject import HandMode, Subject
+from study.subjects.visual_gain import GuidedAxis, adapted_visual_gain
 from study.tasks.metrics import path_metrics
 from study.tasks.path import Piece, PlanarPath
 from study.tasks.task import TrialTask
@@ -50,6 +61,10 @@ START_TOLERANCE_M = 0.005
 """Largest distance between the handle at the start and the path's first point [m]."""
 COMPLETION_TOLERANCE_M = 0.01
 """The trial is complete when the plan has ended and the handle is this close to its end [m]."""
+VIEW_NORMAL = np.array([0.0, 0.0, 1.0])
+"""The subject judges the laser spot on the floor: errors along the vertical are not seen."""
+ADAPTATION_POINTS = 12
+"""Points along the path where the visual gain is checked (`guided_axes`)."""
 
 
 def point(name: str) -> FloatArray:
@@ -87,8 +102,35 @@ def start_posture_deg(start_m: FloatArray) -> list[float]:
 
 
 def _sample(path: Path, ds_m: float = 0.001) -> FloatArray:
+    """Points (k, 3) every ``ds_m`` or less along ``path``, its via points (corners) included."""
     n = max(int(math.ceil(path.length / ds_m)), 1)
-    return np.array([path.point(s) for s in np.linspace(0.0, path.length, n + 1)])
+    s = np.linspace(0.0, path.length, n + 1)
+    own = getattr(path, "via_s", None)
+    if callable(own):
+        s = np.union1d(s, np.clip(np.asarray(own(), dtype=float), 0.0, path.length))
+    return np.array([path.point(float(v)) for v in s])
+
+
+def guided_axes(
+    path: Path, params: SubjectParams, tool_mass_kg: FloatArray, tool_damping_ns_per_m: FloatArray
+) -> list[GuidedAxis]:
+    """The horizontal directions across ``path`` at `ADAPTATION_POINTS` points along it, with the
+    virtual tool's mass and damping (3,) per base axis and the subject's arm there (stiffness
+    reference P3, as `_Seated`), relaxed and fully co-contracted."""
+    arm = params.arm()
+    p3 = point("P3")
+    shoulder = p3 + params.shoulder_offset_m
+    R_ref = principal_frame(p3, shoulder)
+    M = np.diag(np.asarray(tool_mass_kg, dtype=float))
+    D = np.diag(np.asarray(tool_damping_ns_per_m, dtype=float))
+    axes = []
+    for s in np.linspace(0.0, path.length, ADAPTATION_POINTS):
+        t = path.tangent(float(s))
+        n = np.array([-t[1], t[0], 0.0]) / max(math.hypot(t[0], t[1]), 1e-12)
+        for sigma in (params.cocontraction_base, 1.0):
+            K, Dh, _ = arm.matrices(path.point(float(s)), shoulder, R_ref, p3, sigma)
+            axes.append(GuidedAxis(float(n @ M @ n), float(n @ D @ n), float(n @ K @ n), float(n @ Dh @ n)))
+    return axes
 
 
 class _Seated(Subject):
@@ -112,6 +154,9 @@ class GuidanceTask(TrialTask):
         repetition: Repetition index (training effect).
         law: Time law of the subject's plan.
         hand: Hand model of the subject.
+        tool_mass_kg: Virtual mass (3,) of the admittance filter; with ``tool_damping_ns_per_m``
+            the subject adapts its visual gain to it (None: the subject's own gain).
+        tool_damping_ns_per_m: Virtual damping (3,) of the admittance filter.
     """
 
     has_goal = True  # reach the end of the path (a trial out of time is a timeout)
@@ -124,18 +169,28 @@ class GuidanceTask(TrialTask):
         repetition: int = 0,
         law: str = "min_jerk",
         hand: str = "grip",
+        tool_mass_kg: FloatArray | None = None,
+        tool_damping_ns_per_m: FloatArray | None = None,
     ) -> None:
         super().__init__()
         self.path = path
+        self.own_visual_gain_per_s = params.visual_gain_per_s
+        if tool_mass_kg is not None and tool_damping_ns_per_m is not None:
+            axes = guided_axes(path, params, tool_mass_kg, tool_damping_ns_per_m)
+            params = replace(params, visual_gain_per_s=adapted_visual_gain(params, axes))
         shoulder = point("P3") + params.shoulder_offset_m
-        self.subject = _Seated(params, path, rng, repetition, law, shoulder_m=shoulder, hand=hand)  # type: ignore[arg-type]
+        hand_mode = cast(HandMode, hand)
+        self.subject = _Seated(
+            params, path, rng, repetition, law, shoulder_m=shoulder, hand=hand_mode, view_normal=VIEW_NORMAL
+        )
         self.source = self.subject
         self.samples = _sample(path)
         self.end_m = path.point(path.length)
 
     def reset(self, x0: FloatArray, dt_s: float) -> None:
         super().reset(x0, dt_s)
-        self.event(0.0, "start", f"subject {self.subject.params.subject_id}")
+        p = self.subject.params
+        self.event(0.0, "start", f"subject {p.subject_id}, visual gain {p.visual_gain_per_s:.3g} 1/s")
 
     def update(self, t_s: float, x: FloatArray, v: FloatArray) -> bool:
         if self.subject.finished and float(np.linalg.norm(x - self.end_m)) < COMPLETION_TOLERANCE_M:
@@ -159,6 +214,7 @@ class GuidanceTask(TrialTask):
         out["max_speed_m_s"] = float(
             np.linalg.norm(frame[["vx_m_s", "vy_m_s", "vz_m_s"]].to_numpy(), axis=1).max()
         )
+        out["visual_gain_per_s"] = self.subject.params.visual_gain_per_s
         return out
 
 
@@ -187,4 +243,6 @@ def build(spec: TrialSpec, plant: Plant, rng: np.random.Generator) -> GuidanceTa
         repetition=spec.repetition + (0 if spec.training else proto.subjects.training_repetitions),
         law=proto.subjects.time_law,
         hand=proto.subjects.hand,
+        tool_mass_kg=np.asarray(spec.condition.controller.mass_kg, dtype=float),
+        tool_damping_ns_per_m=np.asarray(spec.condition.controller.damping_ns_per_m, dtype=float),
     )
