@@ -22,6 +22,7 @@ half-written file under a final name, and one trial's failure never stops the ot
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -29,8 +30,7 @@ import platform
 import subprocess
 import time
 import zlib
-from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable, Generator, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -41,6 +41,8 @@ import pandas as pd
 import study
 from study.control.controller import Controller
 from study.control.safety import SafetyLimits, SafetyMonitor
+from study.faults import DiskFullError, disk_full_message, is_disk_full
+from study.pool import Retrying, WorkerDied, run_in_pool
 from study.protocols import Condition, ControllerSpec, Protocol, dump_toml
 from study.robots import lwr4, smartsix
 from study.robots.description import RobotDescription
@@ -413,19 +415,90 @@ def _complete(row: dict[str, object]) -> dict[str, object]:
 
 
 def _run_and_save(args: tuple[TrialSpec, str, bool]) -> dict[str, object]:
+    """Run one trial and write its files (log, time series, events, recording) under final names.
+
+    An exception in the trial's code gives a ``failed`` row with the reason, and the run goes on.
+    A full disk raises `DiskFullError` naming the file (the run must stop). Either way, and on
+    an interrupt, the trial leaves no file behind: neither partial ones nor final ones.
+    """
     spec, trials_dir, rerun = args
     base = Path(trials_dir) / spec.trial_id
-    out = run_trial(spec, log_path=base.with_suffix(".mcap"))
-    _atomic_write_text(base.with_suffix(".csv"), out.frame.to_csv(index=False, float_format="%.9g"))
-    _atomic_write_text(base.with_suffix(".events.csv"), out.events.to_csv(index=False, float_format="%.9g"))
-    mcap = base.with_suffix(".mcap")
-    if rerun and mcap.exists():
-        from study.logs import replay
+    writing = base.with_suffix(".mcap")
+    try:
+        out = run_trial(spec, log_path=writing)
+        writing = base.with_suffix(".csv")
+        _atomic_write_text(writing, out.frame.to_csv(index=False, float_format="%.9g"))
+        writing = base.with_suffix(".events.csv")
+        _atomic_write_text(writing, out.events.to_csv(index=False, float_format="%.9g"))
+        mcap = base.with_suffix(".mcap")
+        if rerun and mcap.exists():
+            from study.logs import replay
 
-        tmp = base.with_name(f".{base.name}.{os.getpid()}.rrd")
-        replay(mcap, save=tmp)
-        os.replace(tmp, base.with_suffix(".rrd"))
+            writing = base.with_suffix(".rrd")
+            tmp = base.with_name(f".{base.name}.{os.getpid()}.rrd")
+            replay(mcap, save=tmp)
+            os.replace(tmp, writing)
+    except Exception as exc:
+        partial = remove_trial_files(base)
+        if is_disk_full(exc):
+            raise DiskFullError(str(writing), partial) from None
+        return failed_row(spec, f"{type(exc).__name__}: {exc}{_where(exc)}")
+    except BaseException:  # interrupted: the trial did not happen
+        remove_trial_files(base)
+        raise
     return out.row
+
+
+def remove_trial_files(base: Path) -> int:
+    """Delete this process's partial files of trial ``base`` and its final ones; returns the bytes
+    the partial ones held."""
+    partial = 0
+    mine = str(os.getpid())
+    for f in base.parent.glob(f".{base.name}.*"):
+        if mine in f.name.split("."):
+            with contextlib.suppress(OSError):
+                partial += f.stat().st_size
+                f.unlink()
+    for suffix in (".mcap", ".csv", ".events.csv", ".rrd"):
+        with contextlib.suppress(OSError):
+            base.with_suffix(suffix).unlink()
+    return partial
+
+
+def remove_partial_files(trials_dir: Path, trial_ids: list[str]) -> None:
+    """Delete the partial files (``.<trial_id>.*``) of these trials, whichever process left them."""
+    for trial_id in trial_ids:
+        for f in Path(trials_dir).glob(f".{trial_id}.*"):
+            with contextlib.suppress(OSError):
+                f.unlink()
+
+
+def _where(exc: BaseException) -> str:
+    """`` (at file.py:123)``: the innermost frame of the traceback, for the reason column."""
+    tb = exc.__traceback__
+    if tb is None:
+        return ""
+    while tb.tb_next is not None:
+        tb = tb.tb_next
+    return f" (at {Path(tb.tb_frame.f_code.co_filename).name}:{tb.tb_lineno})"
+
+
+def failed_row(spec: TrialSpec, reason: str) -> dict[str, object]:
+    """The results row of a trial that could not run (its code raised, its worker died)."""
+    return _complete(
+        {
+            "trial_id": spec.trial_id,
+            "subject": spec.subject_id,
+            "condition": spec.condition_code or spec.condition.name,
+            "repetition": spec.repetition,
+            "training": spec.training,
+            "robot": spec.protocol.robot.name,
+            "seed": spec.protocol.meta.seed,
+            "status": "failed",
+            "reason": reason,
+            "controller": "",
+        }
+    )
 
 
 def _open_log(spec: TrialSpec, plant: Plant, law: str, path: Path) -> Any:
@@ -447,9 +520,15 @@ def _open_log(spec: TrialSpec, plant: Plant, law: str, path: Path) -> Any:
 
 
 def _atomic_write_text(path: Path, text: str) -> None:
+    """Write ``text`` to a temporary name beside ``path``, then rename; nothing is left on failure."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(text)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
 
 
 def _sha256(path: Path) -> str:
@@ -503,9 +582,16 @@ def run_protocol(
 ) -> pd.DataFrame:
     """Run every trial of ``protocol`` into ``out_dir``; returns the results table.
 
+    With ``jobs > 1`` the trials run in a pool of worker processes that die with this one
+    (`study.pool`); a trial whose worker dies is run once more, then recorded ``failed``. If the
+    run is interrupted (`study.faults.RunInterrupted`, KeyboardInterrupt) or the disk fills up,
+    the workers are stopped, the running trials leave no file behind, the finished trials keep
+    their files, and results.csv is not written (it is written by a complete run only).
+
     Raises:
-        RunError: ``out_dir`` already holds a results.csv (nothing is overwritten) or the cohort
-            file is missing.
+        RunError: ``out_dir`` already holds a results.csv (nothing is overwritten), the cohort
+            file is missing, or the disk is full (the message says which file and how much space
+            a trial needs).
     """
     out_dir = Path(out_dir)
     if (out_dir / "results.csv").exists():
@@ -514,28 +600,61 @@ def run_protocol(
     subjects = sample_subjects(protocol, cohort_path)
     specs = list(trials(protocol, subjects))
     trials_dir = out_dir / "trials"
-    trials_dir.mkdir(parents=True, exist_ok=True)
-    _atomic_write_text(out_dir / "protocol.toml", dump_toml(protocol.to_dict()))
-    _atomic_write_text(
-        out_dir / "manifest.json", json.dumps(manifest(protocol, overrides or [], cohort_path), indent=2)
-    )
-    if subjects:
-        _atomic_write_text(out_dir / "subjects.csv", subjects_table(subjects).to_csv(float_format="%.9g"))
-    rows: list[dict[str, object]] = []
+    try:
+        trials_dir.mkdir(parents=True, exist_ok=True)
+        _atomic_write_text(out_dir / "protocol.toml", dump_toml(protocol.to_dict()))
+        _atomic_write_text(
+            out_dir / "manifest.json", json.dumps(manifest(protocol, overrides or [], cohort_path), indent=2)
+        )
+        if subjects:
+            _atomic_write_text(out_dir / "subjects.csv", subjects_table(subjects).to_csv(float_format="%.9g"))
+    except OSError as exc:
+        if is_disk_full(exc):
+            raise RunError(f"no space left on the device to start a run in {out_dir}; nothing ran") from None
+        raise
+    rows: dict[str, dict[str, object]] = {}
     work = [(s, str(trials_dir), rerun) for s in specs]
-    if jobs > 1 and len(specs) > 1:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            for row in pool.map(_run_and_save, work):
-                rows.append(row)
-                if progress:
-                    progress(row)
-    else:
-        for item in work:
-            row = _run_and_save(item)
-            rows.append(row)
+    done = run_in_pool(_run_and_save, work, jobs) if jobs > 1 and len(specs) > 1 else _inline(work)
+    try:
+        for (spec, _, _), result in done:
+            if isinstance(result, Retrying):  # its worker died: it runs once more
+                continue
+            row = failed_row(spec, result.reason) if isinstance(result, WorkerDied) else result
+            rows[spec.trial_id] = row
             if progress:
                 progress(row)
-    extra = sorted({k for r in rows for k in r} - set(RESULT_COLUMNS))
-    table = pd.DataFrame(rows, columns=[*RESULT_COLUMNS, *extra])
-    _atomic_write_text(out_dir / "results.csv", table.to_csv(index=False, float_format="%.9g"))
+    except DiskFullError as exc:
+        finished = list(rows)
+        raise RunError(
+            disk_full_message(
+                exc, trials_dir, finished, len(specs) - len(finished),
+                f"the {len(finished)} finished trials keep their files in {trials_dir} "
+                "(results.csv is written by a complete run only)",
+                "free some space and run again into a new --out folder, or plan a study "
+                "(`study plan`), which resumes where it stopped",
+            )
+        ) from None  # fmt: skip
+    finally:
+        done.close()  # stops the pool's workers whatever happened
+        remove_partial_files(trials_dir, [s.trial_id for s in specs])
+    ordered = [rows[s.trial_id] for s in specs]
+    extra = sorted({k for r in ordered for k in r} - set(RESULT_COLUMNS))
+    table = pd.DataFrame(ordered, columns=[*RESULT_COLUMNS, *extra])
+    try:
+        _atomic_write_text(out_dir / "results.csv", table.to_csv(index=False, float_format="%.9g"))
+    except OSError as exc:
+        if is_disk_full(exc):
+            raise RunError(
+                f"no space left on the device while writing {out_dir}/results.csv: every trial ran and "
+                f"keeps its files in {trials_dir}; free some space and run again into a new --out folder"
+            ) from None
+        raise
     return table
+
+
+def _inline(
+    work: list[tuple[TrialSpec, str, bool]],
+) -> Generator[tuple[tuple[TrialSpec, str, bool], dict[str, object]], None, None]:
+    """The trials one after another in this process (``--jobs 1``)."""
+    for item in work:
+        yield item, _run_and_save(item)

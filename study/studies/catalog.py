@@ -22,7 +22,7 @@ from typing import Any
 FORMAT = "phri-study-catalog/1"
 """Value of meta.format: a catalog of another format (or another program) is refused."""
 
-FINISHED = ("completed", "unstable", "limit", "failed")
+FINISHED = ("completed", "unstable", "limit", "timeout", "failed")
 STATUSES = ("pending", "running", *FINISHED)
 
 _SCHEMA = """
@@ -48,7 +48,7 @@ CREATE TABLE IF NOT EXISTS trials (
     repetition INTEGER NOT NULL,
     training INTEGER NOT NULL,
     status TEXT NOT NULL DEFAULT 'pending'
-        CHECK (status IN ('pending', 'running', 'completed', 'unstable', 'limit', 'failed')),
+        CHECK (status IN ('pending', 'running', 'completed', 'unstable', 'limit', 'timeout', 'failed')),
     attempts INTEGER NOT NULL DEFAULT 0,
     started_unix REAL,
     finished_unix REAL,
@@ -188,6 +188,16 @@ class Catalog:
             if cur.rowcount != 1:
                 raise CatalogError(f"trial {trial_id} is not pending; it cannot be claimed")
 
+    def count_attempt(self, trial_id: str) -> None:
+        """One more attempt of a running trial (it is run again: its worker process died)."""
+        with self.transaction() as db:
+            cur = db.execute(
+                "UPDATE trials SET attempts = attempts + 1 WHERE trial_id = ? AND status = 'running'",
+                (trial_id,),
+            )
+            if cur.rowcount != 1:
+                raise CatalogError(f"trial {trial_id} is not running; no attempt was counted")
+
     def finish(
         self,
         trial_id: str,
@@ -201,14 +211,32 @@ class Catalog:
         if status not in FINISHED:
             raise ValueError(f"status {status!r} is not one of: {', '.join(FINISHED)}")
         with self.transaction() as db:
-            cur = db.execute(
-                "UPDATE trials SET status = ?, finished_unix = ?, wall_s = ?, log_path = ?, "
-                "log_sha256 = ?, metrics_json = ? WHERE trial_id = ? AND status = 'running'",
-                (status, time.time(), wall_s, log_path, log_sha256, json.dumps(dict(metrics), default=float),
-                 trial_id),
-            )  # fmt: skip
+            try:
+                cur = self._record(db, trial_id, status, wall_s, log_path, log_sha256, metrics)
+            except sqlite3.IntegrityError as exc:  # a catalog planned before this status existed
+                raise CatalogError(
+                    f"{self.path} does not accept the status {status!r} ({exc}); it was planned by an "
+                    "older version: plan the study again"
+                ) from None
             if cur.rowcount != 1:
                 raise CatalogError(f"trial {trial_id} was not running; its result was not recorded")
+
+    @staticmethod
+    def _record(
+        db: sqlite3.Connection,
+        trial_id: str,
+        status: str,
+        wall_s: float,
+        log_path: str | None,
+        log_sha256: str | None,
+        metrics: Mapping[str, Any],
+    ) -> sqlite3.Cursor:
+        return db.execute(
+            "UPDATE trials SET status = ?, finished_unix = ?, wall_s = ?, log_path = ?, "
+            "log_sha256 = ?, metrics_json = ? WHERE trial_id = ? AND status = 'running'",
+            (status, time.time(), wall_s, log_path, log_sha256, json.dumps(dict(metrics), default=float),
+             trial_id),
+        )  # fmt: skip
 
     # --------------------------------------------------------------------- reading
     def trials(self, status: str | None = None) -> list[TrialRecord]:
@@ -239,6 +267,10 @@ class Catalog:
             )  # fmt: skip
             for r in rows
         ]
+
+    def counts(self) -> dict[str, int]:
+        """Trials per status (only the statuses that occur)."""
+        return {s: int(n) for s, n in self._db.execute("SELECT status, count(*) FROM trials GROUP BY status")}
 
     def progress(self) -> list[tuple[str, str, str, int]]:
         """(session, condition code, status, count) for a progress table."""

@@ -11,8 +11,9 @@ trials finish.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any, Protocol
+
+from study.pool import run_in_pool
 
 
 class Executor(Protocol):
@@ -30,7 +31,12 @@ class InlineExecutor:
 
 
 class LocalExecutor:
-    """A pool of ``jobs`` worker processes on this machine; at most ``jobs`` trials in flight."""
+    """A pool of ``jobs`` worker processes on this machine; at most ``jobs`` trials in flight.
+
+    The workers die with the coordinator (even by ``kill -9``) and hold none of its files
+    (`study.pool`); a trial whose worker dies yields a `study.pool.Retrying` notice, is run
+    once more, alone, and then yields its result or `study.pool.WorkerDied`.
+    """
 
     def __init__(self, jobs: int) -> None:
         if jobs < 1:
@@ -38,8 +44,7 @@ class LocalExecutor:
         self.jobs = jobs
 
     def run(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[Any, Any]]:
-        with ProcessPoolExecutor(max_workers=self.jobs) as pool:
-            yield from _bounded(lambda item: pool.submit(fn, item), items, self.jobs)
+        yield from run_in_pool(fn, items, self.jobs)
 
 
 class DaskExecutor:
@@ -61,31 +66,15 @@ class DaskExecutor:
             if len(pending) >= self.in_flight:
                 break
         done = as_completed(list(pending))
-        for fut in done:
-            item = pending.pop(fut)
-            yield item, fut.result()
-            nxt = next(it, None)
-            if nxt is not None:
-                new = self.client.submit(fn, nxt, pure=False)
-                pending[new] = nxt
-                done.add(new)
-
-
-def _bounded(
-    submit: Callable[[Any], Future[Any]], items: Iterable[Any], limit: int
-) -> Iterator[tuple[Any, Any]]:
-    """Keep at most ``limit`` futures in flight; yield (item, result) as they finish."""
-    it = iter(items)
-    flying: dict[Future[Any], Any] = {}
-    for item in it:
-        flying[submit(item)] = item
-        if len(flying) >= limit:
-            break
-    while flying:
-        finished, _ = wait(list(flying), return_when=FIRST_COMPLETED)
-        for fut in finished:
-            item = flying.pop(fut)
-            yield item, fut.result()
-            nxt = next(it, None)
-            if nxt is not None:
-                flying[submit(nxt)] = nxt
+        try:
+            for fut in done:
+                item = pending.pop(fut)
+                yield item, fut.result()
+                nxt = next(it, None)
+                if nxt is not None:
+                    new = self.client.submit(fn, nxt, pure=False)
+                    pending[new] = nxt
+                    done.add(new)
+        finally:  # stopped early: what has not started on the cluster is cancelled
+            if pending:
+                self.client.cancel(list(pending))

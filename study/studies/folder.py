@@ -13,20 +13,34 @@ resumed run gives exactly the numbers of an uninterrupted one.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
 import shutil
-from collections.abc import Iterator, Sequence
+import sqlite3
+import time
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
+from study.faults import DiskFullError, disk_full_message, is_disk_full
+from study.pool import Retrying, WorkerDied
 from study.protocols import Protocol, load_protocol
-from study.runner import RunError, TrialSpec, _run_and_save, resolve_cohort, sample_subjects
-from study.studies.catalog import Catalog, CatalogError
+from study.runner import (
+    RunError,
+    TrialSpec,
+    _run_and_save,
+    failed_row,
+    remove_trial_files,
+    resolve_cohort,
+    sample_subjects,
+)
+from study.studies.catalog import FINISHED, Catalog, CatalogError
 from study.studies.executors import Executor, InlineExecutor
-from study.studies.lock import StudyLock
+from study.studies.lock import GRACE_S, StudyBusyError, StudyLock, processes_using
 from study.studies.schedule import build_schedule
 from study.subjects.params import SubjectParams
 
@@ -148,11 +162,28 @@ def open_study(folder: Path) -> tuple[Catalog, Protocol, list[SubjectParams] | N
     return cat, proto, subjects
 
 
-def run_study(folder: Path, progress: object = None, executor: Executor | None = None) -> pd.DataFrame:
-    """Run the pending trials of a study in schedule order; resumes where a killed run stopped.
+def run_study(
+    folder: Path,
+    progress: object = None,
+    executor: Executor | None = None,
+    on_start: Callable[[int, int], None] | None = None,
+) -> pd.DataFrame:
+    """Run the pending trials of a study in schedule order; resumes where a stopped run left off.
 
     Trials are claimed as they are handed to the ``executor`` (default: one after another in this
-    process) and recorded as they finish; the catalog is only touched here, by the coordinator.
+    process) and recorded as they finish; the catalog is only touched here, by the coordinator,
+    and results.csv is replaced in step with it. ``progress(row)`` is called after each trial,
+    ``on_start(pending, total)`` once the run holds the study.
+
+    However the run ends (finished, interrupted by `study.faults.RunInterrupted` or Ctrl-C, the
+    disk full, an error) its workers are stopped, the trials it was running go back to pending
+    with no file left behind, and the lock is released. A run that finds the study stopped
+    uncleanly (``kill -9``) takes it over the same way before it starts.
+
+    Raises:
+        StudyError: Bad study folder, or the disk is full (one line: which file, the space a
+            trial needs, what is kept, how to resume).
+        StudyBusyError: Another run holds the study, or processes of a dead run still write in it.
     """
     folder = Path(folder)
     executor = executor or InlineExecutor()
@@ -162,11 +193,10 @@ def run_study(folder: Path, progress: object = None, executor: Executor | None =
             key: dict[str, str] = json.loads(cat.meta()["blinding_key"])
             by_name = {c.name: (i, c) for i, c in enumerate(proto.conditions)}
             people = _people_of(folder, subjects)  # planned subjects, then participants' stand-ins
-            cat.recover()
             trials_dir = folder / "trials"
-            trials_dir.mkdir(exist_ok=True)
-            for stale in trials_dir.glob(".*.tmp"):  # partial logs of a killed run (we hold the lock)
-                stale.unlink()
+            _take_over(folder, cat, trials_dir)
+            if on_start is not None:
+                on_start(len(cat.trials("pending")), len(cat.trials()))
 
             def work() -> Iterator[tuple[TrialSpec, str, bool]]:
                 for record in cat.trials("pending"):
@@ -179,18 +209,116 @@ def run_study(folder: Path, progress: object = None, executor: Executor | None =
                     cat.claim(record.trial_id)
                     yield spec, str(trials_dir), False
 
-            for (spec, _, _), row in executor.run(_run_and_save, work()):
-                log = trials_dir / f"{spec.trial_id}.mcap"
-                digest = _sha256(log) if log.exists() else None
-                wall = float(row["wall_s"] or 0.0)  # type: ignore[arg-type]
-                where = str(log.relative_to(folder)) if digest else None
-                cat.finish(spec.trial_id, str(row["status"]), wall, where, digest, _jsonable(row))
-                _write_results(folder, cat)
-                if callable(progress):
-                    progress(row)
+            done = executor.run(_run_and_save, work())
+            try:
+                for (spec, _, _), result in done:
+                    if isinstance(result, Retrying):  # its worker died: it runs once more
+                        cat.count_attempt(spec.trial_id)
+                        continue
+                    row = failed_row(spec, result.reason) if isinstance(result, WorkerDied) else result
+                    _record(folder, cat, spec, row)
+                    if callable(progress):
+                        progress(row)
+            except DiskFullError as exc:
+                _stop(done, cat, trials_dir)
+                raise StudyError(_disk_full(folder, cat, exc)) from None
+            finally:
+                _stop(done, cat, trials_dir)
             return _write_results(folder, cat)
         finally:
             cat.close()
+
+
+def _take_over(folder: Path, cat: Catalog, trials_dir: Path) -> None:
+    """Make a study stopped at any moment ready to run (the caller holds its lock).
+
+    Waits for processes of a dead run that still write partial files (none should: workers die
+    with their runner), gives the trials it left ``running`` back (pending), deletes the partial
+    files and any files of those trials, and brings results.csv in step with the catalog.
+    """
+    trials_dir.mkdir(exist_ok=True)
+    deadline = time.monotonic() + GRACE_S
+    while writers := processes_using(trials_dir, match=lambda p: Path(p).name.startswith(".")):
+        if time.monotonic() > deadline:
+            who = " ".join(map(str, writers))
+            raise StudyBusyError(
+                f"processes {who} of a dead run still write into {trials_dir}; stop them "
+                f"(kill {who}) and run again"
+            )
+        time.sleep(0.2)
+    _abandon(cat, trials_dir)
+    for stale in folder.glob(".results.csv.*.tmp"):
+        stale.unlink()
+    try:
+        _write_results(folder, cat)
+    except OSError as exc:
+        if is_disk_full(exc):
+            raise StudyError(f"no space left on the device to start a run of {folder}; nothing ran") from None
+        raise
+
+
+def _abandon(cat: Catalog, trials_dir: Path) -> list[str]:
+    """Running trials back to pending; their files and every partial file removed."""
+    try:
+        ids = cat.recover()
+    except sqlite3.OperationalError as exc:  # a full disk: the next run gives them back
+        if not is_disk_full(exc):
+            raise
+        ids = [t.trial_id for t in cat.trials("running")]
+    for f in trials_dir.glob(".*"):
+        with contextlib.suppress(OSError):
+            f.unlink()
+    for trial_id in ids:
+        remove_trial_files(trials_dir / trial_id)
+    return ids
+
+
+def _stop(done: Iterator[Any], cat: Catalog, trials_dir: Path) -> None:
+    """End the executor's iteration (its workers are stopped) and abandon the running trials."""
+    close = getattr(done, "close", None)
+    if callable(close):
+        close()
+    _abandon(cat, trials_dir)
+
+
+def _record(folder: Path, cat: Catalog, spec: TrialSpec, row: dict[str, object]) -> None:
+    """Record a finished trial in the catalog and in results.csv, keeping the two in step.
+
+    The new results.csv is written to a temporary name first, the catalog transaction commits,
+    then the file is renamed: a full disk at either write leaves both as they were.
+    """
+    log = folder / "trials" / f"{spec.trial_id}.mcap"
+    digest = _sha256(log) if log.exists() else None
+    wall = float(row["wall_s"] or 0.0)  # type: ignore[arg-type]
+    where = str(log.relative_to(folder)) if digest else None
+    metrics = _jsonable(row)
+    writing = folder / "results.csv"
+    try:
+        tmp = _results_file(folder, cat, {spec.trial_id: metrics})
+        try:
+            writing = cat.path
+            cat.finish(spec.trial_id, str(row["status"]), wall, where, digest, metrics)
+        except BaseException:
+            tmp.unlink()
+            raise
+        os.replace(tmp, folder / "results.csv")
+    except (OSError, sqlite3.OperationalError) as exc:
+        if is_disk_full(exc):
+            raise DiskFullError(str(writing), 0) from None
+        raise
+
+
+def _disk_full(folder: Path, cat: Catalog, exc: DiskFullError) -> str:
+    """The one-line message of a study stopped by a full disk."""
+    records = cat.trials()
+    finished = [t.trial_id for t in records if t.status in FINISHED and t.log_sha256]
+    n_done = sum(t.status in FINISHED for t in records)
+    left = len(records) - n_done
+    return disk_full_message(
+        exc, folder / "trials", finished, left,
+        f"the {n_done} finished trials are kept ({folder}/results.csv and the catalog agree)",
+        f"free some space and resume with `study run {folder}`",
+    )  # fmt: skip
 
 
 def _people_of(
@@ -215,15 +343,31 @@ def _jsonable(row: dict[str, object]) -> dict[str, object]:
 
 
 def _write_results(folder: Path, cat: Catalog) -> pd.DataFrame:
+    """Replace results.csv by the catalog's finished trials (in schedule order)."""
+    tmp = _results_file(folder, cat, {})
+    os.replace(tmp, folder / "results.csv")
+    return _results_table(cat, {})
+
+
+def _results_table(cat: Catalog, new: dict[str, dict[str, object]]) -> pd.DataFrame:
     from study.runner import RESULT_COLUMNS
 
-    rows = [t.metrics for t in cat.trials() if t.metrics is not None]
+    found = [new.get(t.trial_id, t.metrics) for t in cat.trials()]
+    rows = [r for r in found if r is not None]
     extra = sorted({k for r in rows for k in r} - set(RESULT_COLUMNS))
-    table = pd.DataFrame(rows, columns=[*RESULT_COLUMNS, *extra])
+    return pd.DataFrame(rows, columns=[*RESULT_COLUMNS, *extra])
+
+
+def _results_file(folder: Path, cat: Catalog, new: dict[str, dict[str, object]]) -> Path:
+    """results.csv with the rows ``new`` (trial id -> row) added, at a temporary name."""
     tmp = folder / f".results.csv.{os.getpid()}.tmp"
-    table.to_csv(tmp, index=False, float_format="%.9g")
-    os.replace(tmp, folder / "results.csv")
-    return table
+    try:
+        _results_table(cat, new).to_csv(tmp, index=False, float_format="%.9g")
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+    return tmp
 
 
 __all__ = ["RunError", "StudyError", "open_study", "plan_study", "run_study"]
