@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from study.logs import read_trial_log
 from study.studies.catalog import Catalog
 from study.studies.folder import plan_study, run_study
 from study.studies.lock import StudyBusyError, lock_holder, processes_using
@@ -217,3 +218,163 @@ def test_a_worker_killed_alone_has_its_trial_retried_and_the_run_goes_on(
     results = pd.read_csv(study / "results.csv")
     pd.testing.assert_frame_equal(_sorted(results), twin)
     assert not _descendants(proc.pid)
+
+
+# ------------------------------------------------------------------------------ a full disk
+def _small_protocol(folder: Path) -> Path:
+    """one-dof.toml, 0.6 s trials, 8 conditions x 2 repetitions (each log ~150 kB)."""
+    text = (ROOT / "protocols" / "one-dof.toml").read_text()
+    path = folder / "small.toml"
+    path.write_text(
+        text.replace("duration_s = 7.0", "duration_s = 0.6").replace("repetitions = 1", "repetitions = 2")
+    )
+    return path
+
+
+def _fill_disk_after(monkeypatch: pytest.MonkeyPatch, budget_bytes: int) -> None:
+    """Every MCAP write of this process fails with ENOSPC once ``budget_bytes`` were written."""
+    import errno
+
+    from study.logs import mcap_file
+
+    written = [0]
+    real = mcap_file.McapFile._write
+
+    def write(self: mcap_file.McapFile, data: bytes | memoryview) -> None:
+        if written[0] + len(data) > budget_bytes:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        written[0] += len(data)
+        real(self, data)
+
+    monkeypatch.setattr(mcap_file.McapFile, "_write", write)
+
+
+def _trial_bytes(trials: Path, ids: list[str]) -> float:
+    """Mean size of the files of these trials (the test's own measure)."""
+    return sum(f.stat().st_size for i in ids for f in trials.iterdir() if f.name.startswith(f"{i}.")) / len(
+        ids
+    )
+
+
+def test_a_full_disk_stops_a_study_with_one_line_and_keeps_what_finished(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from typer.testing import CliRunner
+
+    from study.cli import app
+
+    twin = plan_study(_small_protocol(tmp_path), tmp_path / "twin", seed=3)
+    run_study(twin)
+    study = plan_study(_small_protocol(tmp_path), tmp_path / "study", seed=3)
+    _fill_disk_after(monkeypatch, 400_000)  # about two and a half trial logs
+    result = CliRunner().invoke(app, ["run", str(study)])
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output and isinstance(result.exception, SystemExit)
+    lines = [line for line in result.output.splitlines() if line.startswith("error:")]
+    assert len(lines) == 1
+    cat = Catalog.open(study / "catalog.sqlite")
+    counts = cat.counts()
+    done = [t.trial_id for t in cat.trials() if t.status == "completed"]
+    cat.close()
+    assert counts == {"completed": len(done), "pending": 16 - len(done)} and 1 <= len(done) < 16
+    trials = study / "trials"
+    failing = next(t for t in pd.read_csv(study / "schedule.csv")["trial_id"] if t not in done)
+    assert f"while writing {trials / failing}.mcap" in lines[0]
+    per_mb = _trial_bytes(trials, done) / 1e6
+    assert f"a trial needs about {per_mb:.1f} MB (measured over {len(done)} finished trials)" in lines[0]
+    assert f"the {len(done)} finished trials are kept" in lines[0]
+    assert f"resume with `study run {study}`" in lines[0]
+    assert sorted(pd.read_csv(study / "results.csv")["trial_id"]) == sorted(done)  # results.csv = catalog
+    assert not [f.name for f in trials.iterdir() if f.name.startswith(".")]  # no partial file
+    assert {f.name.split(".")[0] for f in trials.iterdir()} == set(done)  # nothing of the failed trial
+    monkeypatch.undo()  # space freed: the study resumes and gives the twin's numbers
+    resumed = CliRunner().invoke(app, ["run", str(study)])
+    assert resumed.exit_code == 0, resumed.output
+    pd.testing.assert_frame_equal(
+        _sorted(pd.read_csv(study / "results.csv")), _sorted(pd.read_csv(twin / "results.csv"))
+    )
+
+
+def test_a_full_disk_stops_a_protocol_run_with_one_line(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from typer.testing import CliRunner
+
+    from study.cli import app
+
+    out = tmp_path / "run"
+    _fill_disk_after(monkeypatch, 400_000)
+    result = CliRunner().invoke(app, ["run", str(_small_protocol(tmp_path)), "--out", str(out)])
+    assert result.exit_code == 2, result.output
+    lines = [line for line in result.output.splitlines() if line.startswith("error:")]
+    assert len(lines) == 1 and "no space left on the device while writing" in lines[0]
+    trials = out / "trials"
+    finished = sorted({f.name.split(".")[0] for f in trials.iterdir()})
+    assert 1 <= len(finished) < 16
+    for trial_id in finished:  # every finished trial keeps its three files, none of the failed one
+        assert {f.name[len(trial_id) :] for f in trials.glob(f"{trial_id}.*")} == {
+            ".mcap",
+            ".csv",
+            ".events.csv",
+        }
+    assert f"a trial needs about {_trial_bytes(trials, finished) / 1e6:.1f} MB" in lines[0]
+    assert f"the {len(finished)} finished trials keep their files" in lines[0]
+    assert not (out / "results.csv").exists()  # written by a complete run only
+    assert not [f.name for f in trials.iterdir() if f.name.startswith(".")]
+
+
+def test_an_exception_in_a_trials_code_fails_that_trial_and_the_run_goes_on(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import study.runner
+
+    real = study.runner.run_loop
+    calls = [0]
+
+    def flaky(*args: object, **kwargs: object) -> object:
+        calls[0] += 1
+        if calls[0] == 3:
+            raise ZeroDivisionError("injected")
+        return real(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(study.runner, "run_loop", flaky)
+    folder = plan_study(_small_protocol(tmp_path), tmp_path / "study", seed=3)
+    table = run_study(folder)
+    failed = table[table["status"] == "failed"]
+    assert len(table) == 16 and len(failed) == 1 and (table["status"] == "completed").sum() == 15
+    assert failed["reason"].iloc[0].startswith("ZeroDivisionError: injected (at test_studies_faults.py:")
+    trial_id = failed["trial_id"].iloc[0]
+    assert not list((folder / "trials").glob(f"{trial_id}.*")) and not list((folder / "trials").glob(".*"))
+    cat = Catalog.open(folder / "catalog.sqlite")
+    assert {t.trial_id: t.status for t in cat.trials()}[trial_id] == "failed"
+    cat.close()
+
+
+def test_sigterm_stops_a_protocol_run_cleanly(tmp_path: Path) -> None:
+    out, log = tmp_path / "run", tmp_path / "console.log"
+    with open(log, "ab") as console:
+        proc = subprocess.Popen(
+            [*CLI, "run", str(_protocol(tmp_path)), "--out", str(out), "--jobs", "2"],
+            stdout=console,
+            stderr=console,
+        )
+    (out / "trials").mkdir(parents=True, exist_ok=True)
+    _wait_for_running_trials(out, proc)
+    family = _descendants(proc.pid)
+    os.kill(proc.pid, signal.SIGTERM)
+    assert proc.wait(timeout=20) == 128 + signal.SIGTERM
+    assert not _gone_within(family, 2.0)
+    text = log.read_text()
+    assert "stopped by SIGTERM" in text and "Traceback" not in text
+    trials = out / "trials"
+    assert not [f.name for f in trials.iterdir() if f.name.startswith(".")]  # no partial file
+    finished = sorted({f.name.split(".")[0] for f in trials.iterdir()})
+    assert f"{len(finished)} of 16 trials had finished" in text
+    for trial_id in finished:  # whole trials only, under final names
+        assert {f.name[len(trial_id) :] for f in trials.glob(f"{trial_id}.*")} == {
+            ".mcap",
+            ".csv",
+            ".events.csv",
+        }
+        assert read_trial_log(trials / f"{trial_id}.mcap").complete
+    assert not (out / "results.csv").exists()

@@ -1,0 +1,81 @@
+"""The local process pool: workers that die with the runner, a dead worker's items retried once.
+
+References: the kernel (a worker really killed with SIGKILL, its process gone afterwards) and
+marker files the tasks write, not the pool's own bookkeeping.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from study.pool import Retrying, WorkerDied, run_in_pool
+
+pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="SIGKILL, /proc")
+
+
+def task(item: tuple[str, str]) -> tuple[str, int, int]:
+    """Picklable task: ``die-once`` kills its worker the first time, ``die`` every time."""
+    name, marker = item
+    if name == "die-once" and not Path(marker).exists():
+        Path(marker).write_text("died")
+        os.kill(os.getpid(), signal.SIGKILL)
+    if name == "die":
+        os.kill(os.getpid(), signal.SIGKILL)
+    if name == "raise":
+        raise ZeroDivisionError("from the task")
+    time.sleep(0.05)
+    return name, os.getpid(), os.getppid()
+
+
+def test_a_dead_worker_costs_its_items_one_retry_alone_and_the_run_goes_on(tmp_path: Path) -> None:
+    marker = str(tmp_path / "marker")
+    names = ["a", "die-once", "b", "die", "c", "d"]
+    got = list(run_in_pool(task, [(n, marker) for n in names], jobs=2))
+    results = {item[0]: r for item, r in got if not isinstance(r, Retrying)}
+    retried = [item[0] for item, r in got if isinstance(r, Retrying)]
+    assert set(results) == set(names)  # every item has one result
+    assert Path(marker).read_text() == "died"  # the first attempt really died
+    assert results["die-once"][0] == "die-once"  # ... and the retry ran it
+    assert isinstance(results["die"], WorkerDied) and "twice" in results["die"].reason
+    assert "die-once" in retried and "die" in retried and retried.count("die") == 1
+    workers = {r[1] for r in results.values() if isinstance(r, tuple)}
+    assert os.getpid() not in workers  # the items ran in other processes
+    time.sleep(0.2)
+    assert all(_state(p) in ("gone", "Z") for p in workers)  # no worker outlives the run
+
+
+def _state(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return "gone"
+
+
+def test_an_exception_of_the_task_reaches_the_caller_and_stops_the_workers(tmp_path: Path) -> None:
+    seen: list[int] = []
+    with pytest.raises(ZeroDivisionError, match="from the task"):
+        for _, r in run_in_pool(task, [("a", ""), ("raise", ""), ("b", ""), ("c", "")], jobs=2):
+            seen.append(r[1])
+    time.sleep(0.2)
+    assert all(_state(p) in ("gone", "Z") for p in seen)
+
+
+def test_closing_the_iteration_early_kills_the_running_workers(tmp_path: Path) -> None:
+    items = [("a", ""), ("slow", ""), ("b", "")]
+    it = run_in_pool(_sleepy, items, jobs=2)
+    first = next(it)
+    pids = [first[1][1]]
+    it.close()  # as an interrupt does: the other worker is mid-task
+    time.sleep(0.2)
+    assert all(_state(p) in ("gone", "Z") for p in pids)
+
+
+def _sleepy(item: tuple[str, str]) -> tuple[str, int]:
+    time.sleep(5.0 if item[0] == "slow" else 0.01)
+    return item[0], os.getpid()
