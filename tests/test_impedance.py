@@ -133,6 +133,12 @@ def _reference_step(model: object, params: ImpedanceParams, q: np.ndarray, dq: n
     norm = np.linalg.norm(u)
     if norm > params.null_space_torque_max_nm:
         u = u * params.null_space_torque_max_nm / norm
+    jl = params.joint_limits
+    if jl.enabled:  # -dV/dq of the joint-limit potential, zones of width rho inside each limit
+        q_hi = model.desc.q_max - jl.margin_rad  # type: ignore[attr-defined]
+        q_lo = model.desc.q_min + jl.margin_rad  # type: ignore[attr-defined]
+        k = jl.stiffness_nm_per_rad
+        u = u - k * np.maximum(q - q_hi, 0.0) + k * np.maximum(q_lo - q, 0.0)
     if params.force_source == "residual":
         integral += (tau_meas + t.CT_dq - t.g + r) * 0.001
         r[:] = params.observer.gain_per_s * (M @ dq - p0 - integral)
@@ -146,12 +152,18 @@ def _reference_step(model: object, params: ImpedanceParams, q: np.ndarray, dq: n
     return tau, f_hat
 
 
+# Q_OTHER, and a posture with joint 2 and joint 6 inside the joint-limit zones (15 deg wide)
+Q_NEAR_LIMITS = np.deg2rad([20.0, -112.0, -15.0, -75.0, 10.0, 113.0, 5.0])
+
+
+@pytest.mark.parametrize("posture", ["other", "near-limits"])
 @pytest.mark.parametrize("null_space", ["dci", "manipulability", "none"])
 @pytest.mark.parametrize("force_source", ["residual", "ideal"])
 def test_fused_step_matches_numpy_pinocchio_reference(
-    lwr4_desc: RobotDescription, null_space: str, force_source: str
+    lwr4_desc: RobotDescription, null_space: str, force_source: str, posture: str
 ) -> None:
-    """A few steps of the one-call numba controller = the control law in numpy on Pinocchio."""
+    """A few steps of the one-call numba controller = the control law in numpy on Pinocchio
+    (with the joint-limit term, which acts only at the second posture)."""
     from study.control.impedance import ImpedanceController
     from study.robots.model import ControlModel
     from study.robots.plant import Sensors
@@ -161,7 +173,7 @@ def test_fused_step_matches_numpy_pinocchio_reference(
     model = ControlModel(lwr4_desc)
     ctrl = ImpedanceController(model, params, 0.001, np.random.default_rng(0))
     rng = np.random.default_rng(1)
-    q, dq = Q_OTHER.copy(), rng.normal(0.0, 0.3, 7)
+    q, dq = (Q_OTHER if posture == "other" else Q_NEAR_LIMITS).copy(), rng.normal(0.0, 0.3, 7)
     ctrl.reset(Sensors(0.0, q, dq, np.zeros(7), np.zeros(6), np.zeros(3)))
     r, integral, p0 = np.zeros(7), np.zeros(7), ctrl.observer.p0.copy()
     for k in range(3):

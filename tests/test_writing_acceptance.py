@@ -21,7 +21,9 @@ import pandas as pd
 import pytest
 
 from study.protocols.loader import load_protocol
-from study.runner import run_protocol
+from study.robots import lwr4
+from study.robots.hardware import HardwareEffects
+from study.runner import run_protocol, run_trial, sample_subjects, trials
 from study.subjects.cohort import load_cohort
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -89,3 +91,52 @@ def test_full_writing_study_reproduces_the_trade_off_for_each_seed(
     a 45 Hz vibration with D = 60 N s/m at one corner): controller-level, see docs/acceptance.md."""
     cohort = _cohort_with_seed(tmp_path, cohort_seed)
     _assert_findings(_study(tmp_path, [f"protocol.seed={protocol_seed}"], cohort), min_completed=0.8)
+
+
+def _one_trial(trial_id: str, overrides: list[str], cohort: Path) -> dict[str, object]:
+    """One trial of the full writing protocol, exactly as the full study runs it (same subject,
+    seed and training offset; `sample_cohort` draws subject i the same for any n)."""
+    protocol = load_protocol(PROTOCOL, overrides)
+    spec = next(s for s in trials(protocol, sample_subjects(protocol, cohort)) if s.trial_id == trial_id)
+    return run_trial(spec).row
+
+
+def test_the_trial_that_reached_joint_6_limit_completes_with_the_joint_limit_term() -> None:
+    """Issue 9 item 3: S02-lconst-r00 of the default cohort drove the LWR4's joint 6 into its
+    120 deg limit under the DCI task alone (the elbow straightening at the far side of the
+    figure). With the joint-limit term (the default) the same trial completes; without it, it
+    still stops at joint 6."""
+    with_term = _one_trial("S02-lconst-r00", ["subjects.n=2"], COHORT)
+    assert with_term["status"] == "completed", with_term["reason"]
+    assert with_term["task_completed"] == 1.0
+    without = _one_trial("S02-lconst-r00", ["subjects.n=2", "controller.joint_limit_avoidance=false"], COHORT)
+    assert without["status"] == "limit"
+    assert "joint 6" in str(without["reason"])
+
+
+_LWR4_HARDWARE = lwr4.default_hardware()
+
+
+def _old_lwr4_hardware() -> HardwareEffects:
+    """The LWR4 before issue 9: joint vibration modes damped at zeta ~ 0.07."""
+    from dataclasses import replace
+
+    return replace(_LWR4_HARDWARE, joint_damping_nms_per_rad=(8.0, 8.0, 5.0, 5.0, 3.0, 2.0, 2.0))
+
+
+@pytest.mark.slow
+def test_the_hconst_trial_that_vibrated_at_45_hz_completes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Issue 9 item 3: S02-hconst-r00 (protocol seed 12, cohort seed 2) went unstable at a
+    corner with a 45 Hz vibration (the 43.6 Hz motor mode of joints 1-4) when the joints were
+    damped at zeta ~ 0.07; at the default 0.15 it completes."""
+    cohort = _cohort_with_seed(tmp_path, 2)
+    overrides = ["subjects.n=2", "protocol.seed=12"]
+    now = _one_trial("S02-hconst-r00", overrides, cohort)
+    assert now["status"] == "completed", now["reason"]
+    assert now["task_completed"] == 1.0
+    monkeypatch.setattr(lwr4, "default_hardware", _old_lwr4_hardware)
+    before = _one_trial("S02-hconst-r00", overrides, cohort)
+    assert before["status"] == "unstable"
+    assert "vibration" in str(before["reason"])
