@@ -33,11 +33,11 @@ COLS = ["trial_id", "condition", "status", "max_force_n", "work_j", "settle_forc
 
 
 def _protocol(folder: Path) -> Path:
-    """one-dof.toml, 6 s trials, 8 conditions x 2 repetitions: 16 trials of ~0.4 s of CPU."""
+    """one-dof.toml, 4 s trials, 8 conditions x 2 repetitions: 16 trials of ~0.3 s of CPU."""
     text = (ROOT / "protocols" / "one-dof.toml").read_text()
     path = folder / "one-dof.toml"
     path.write_text(
-        text.replace("duration_s = 7.0", "duration_s = 6.0").replace("repetitions = 1", "repetitions = 2")
+        text.replace("duration_s = 7.0", "duration_s = 4.0").replace("repetitions = 1", "repetitions = 2")
     )
     return path
 
@@ -145,6 +145,7 @@ def test_kill_9_of_the_runner_pid_alone_twice(tmp_path: Path, twin: pd.DataFrame
     cat.close()
 
 
+@pytest.mark.slow  # ~20 s on a loaded machine; everything dies by the signal itself
 def test_kill_9_of_the_runner_process_group(tmp_path: Path, twin: pd.DataFrame) -> None:
     study, log = _plan(tmp_path), tmp_path / "console.log"
     _kill_while_running(study, log, np.random.default_rng(907), group=True)
@@ -197,6 +198,7 @@ def test_sigterm_stops_cleanly_a_second_run_is_refused_and_the_restart_matches(
     _resume_and_check(study, twin, log).close()
 
 
+@pytest.mark.slow  # ~20 s on a loaded machine; the retry itself is tested fast in test_pool.py
 def test_a_worker_killed_alone_has_its_trial_retried_and_the_run_goes_on(
     tmp_path: Path, twin: pd.DataFrame
 ) -> None:
