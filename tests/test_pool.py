@@ -33,21 +33,28 @@ def task(item: tuple[str, str]) -> tuple[str, int, int]:
     return name, os.getpid(), os.getppid()
 
 
-def test_a_dead_worker_costs_its_items_one_retry_alone_and_the_run_goes_on(tmp_path: Path) -> None:
+def test_a_worker_that_died_once_costs_its_items_one_retry_and_the_run_goes_on(tmp_path: Path) -> None:
     marker = str(tmp_path / "marker")
-    names = ["a", "die-once", "b", "die", "c", "d"]
+    names = ["a", "die-once", "b", "c", "d"]
     got = list(run_in_pool(task, [(n, marker) for n in names], jobs=2))
     results = {item[0]: r for item, r in got if not isinstance(r, Retrying)}
     retried = [item[0] for item, r in got if isinstance(r, Retrying)]
-    assert set(results) == set(names)  # every item has one result
-    assert Path(marker).read_text() == "died"  # the first attempt really died
-    assert results["die-once"][0] == "die-once"  # ... and the retry ran it
-    assert isinstance(results["die"], WorkerDied) and "twice" in results["die"].reason
-    assert "die-once" in retried and "die" in retried and retried.count("die") == 1
-    workers = {r[1] for r in results.values() if isinstance(r, tuple)}
+    assert set(results) == set(names) and len(got) == len(names) + len(retried)  # one result each
+    assert Path(marker).read_text() == "died"  # a worker really died ...
+    assert "die-once" in retried and len(retried) <= 2  # ... with its item and at most one other
+    assert all(isinstance(r, tuple) and r[0] == n for n, r in results.items())  # then every item ran
+    workers = {r[1] for r in results.values()}
     assert os.getpid() not in workers  # the items ran in other processes
     time.sleep(0.2)
     assert all(_state(p) in ("gone", "Z") for p in workers)  # no worker outlives the run
+
+
+def test_an_item_whose_worker_dies_twice_gives_worker_died(tmp_path: Path) -> None:
+    got = list(run_in_pool(task, [("a", ""), ("die", ""), ("b", "")], jobs=2))
+    results = {item[0]: r for item, r in got if not isinstance(r, Retrying)}
+    assert isinstance(results["die"], WorkerDied) and "twice" in results["die"].reason
+    assert results["a"][0] == "a" and results["b"][0] == "b"  # the others ran
+    assert [item[0] for item, r in got if isinstance(r, Retrying)].count("die") == 1  # retried once
 
 
 def _state(pid: int) -> str:

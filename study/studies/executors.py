@@ -17,7 +17,11 @@ from study.pool import run_in_pool
 
 
 class Executor(Protocol):
-    """Runs ``fn`` on each item, yielding (item, result) as they complete."""
+    """Runs ``fn`` on each item, yielding (item, result) as they complete.
+
+    A result may also be a `study.pool.Retrying` notice (the item runs again) or a
+    `study.pool.WorkerDied` (its process died twice). Closing the iterator stops the work.
+    """
 
     def run(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[Any, Any]]: ...
 
