@@ -21,8 +21,6 @@ import pandas as pd
 import pytest
 
 from study.protocols.loader import load_protocol
-from study.robots import lwr4
-from study.robots.hardware import HardwareEffects
 from study.runner import run_protocol, run_trial, sample_subjects, trials
 from study.subjects.cohort import load_cohort
 
@@ -112,31 +110,3 @@ def test_the_trial_that_reached_joint_6_limit_completes_with_the_joint_limit_ter
     without = _one_trial("S02-lconst-r00", ["subjects.n=2", "controller.joint_limit_avoidance=false"], COHORT)
     assert without["status"] == "limit"
     assert "joint 6" in str(without["reason"])
-
-
-_LWR4_HARDWARE = lwr4.default_hardware()
-
-
-def _old_lwr4_hardware() -> HardwareEffects:
-    """The LWR4 before issue 9: joint vibration modes damped at zeta ~ 0.07."""
-    from dataclasses import replace
-
-    return replace(_LWR4_HARDWARE, joint_damping_nms_per_rad=(8.0, 8.0, 5.0, 5.0, 3.0, 2.0, 2.0))
-
-
-@pytest.mark.slow
-def test_the_hconst_trial_that_vibrated_at_45_hz_completes(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """Issue 9 item 3: S02-hconst-r00 (protocol seed 12, cohort seed 2) went unstable at a
-    corner with a 45 Hz vibration (the 43.6 Hz motor mode of joints 1-4) when the joints were
-    damped at zeta ~ 0.07; at the default 0.15 it completes."""
-    cohort = _cohort_with_seed(tmp_path, 2)
-    overrides = ["subjects.n=2", "protocol.seed=12"]
-    now = _one_trial("S02-hconst-r00", overrides, cohort)
-    assert now["status"] == "completed", now["reason"]
-    assert now["task_completed"] == 1.0
-    monkeypatch.setattr(lwr4, "default_hardware", _old_lwr4_hardware)
-    before = _one_trial("S02-hconst-r00", overrides, cohort)
-    assert before["status"] == "unstable"
-    assert "vibration" in str(before["reason"])

@@ -97,30 +97,3 @@ class HardwareEffects:
 
     def array(self, name: str) -> FloatArray:
         return np.asarray(getattr(self, name), dtype=float)
-
-
-def transmission_damping(
-    stiffness_nm_per_rad: tuple[float, ...],
-    motor_inertia_kgm2: tuple[float, ...],
-    torque_loop_gain: float,
-    damping_ratio: float,
-) -> tuple[float, ...]:
-    """Transmission damping D that gives each joint's motor mode the damping ratio zeta.
-
-    With the link held, the motor of an elastic joint under the torque loop of `TorquePlant`
-    obeys B/(1 + k_T) theta'' + D theta' + K theta = 0 (the loop shapes the motor inertia), so
-    D = 2 zeta sqrt(K B / (1 + k_T)). This is the damping of the joint's vibration mode as a whole:
-    the harmonic drive's own (zeta of a few hundredths) plus what the joint-torque controller adds
-    with its derivative term (the DLR/KUKA torque loop damps the joint vibrations, A.
-    Albu-Schaeffer, C. Ott, G. Hirzinger, IJRR 26(1), 2007).
-    """
-    if damping_ratio < 0:
-        raise ValueError(f"damping_ratio must be >= 0, got {damping_ratio}")
-    if torque_loop_gain <= -1:
-        raise ValueError(f"torque_loop_gain must be > -1, got {torque_loop_gain}")
-    if len(stiffness_nm_per_rad) != len(motor_inertia_kgm2):
-        raise ValueError("one stiffness and one motor inertia per joint")
-    return tuple(
-        2.0 * damping_ratio * float(np.sqrt(k * b / (1.0 + torque_loop_gain)))
-        for k, b in zip(stiffness_nm_per_rad, motor_inertia_kgm2, strict=True)
-    )

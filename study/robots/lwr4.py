@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 
 from study.robots.description import Link, RobotDescription, Tool
-from study.robots.hardware import HardwareEffects, transmission_damping
+from study.robots.hardware import HardwareEffects
 
 _DEG = math.pi / 180.0
 _LIMITS_DEG = (170.0, 120.0, 170.0, 120.0, 170.0, 120.0, 170.0)
@@ -86,15 +86,11 @@ def description() -> RobotDescription:
 
 def default_hardware() -> HardwareEffects:
     """Realistic LWR4 hardware effects (see the module docstring for their sources)."""
-    stiffness = (15000.0, 15000.0, 10000.0, 10000.0, 8000.0, 5000.0, 5000.0)
-    motor = (0.6, 0.6, 0.4, 0.4, 0.2, 0.08, 0.08)
-    # damping ratio 0.15 of each joint's vibration mode (was a bare harmonic drive's ~0.07, at
-    # which a 45 Hz joint vibration stopped hconst writing trials; docs/acceptance.md, issue 9)
     return HardwareEffects(
         elastic_joints=True,
-        joint_stiffness_nm_per_rad=stiffness,
-        joint_damping_nms_per_rad=transmission_damping(stiffness, motor, 2.0, 0.15),
-        motor_inertia_kgm2=motor,
+        joint_stiffness_nm_per_rad=(15000.0, 15000.0, 10000.0, 10000.0, 8000.0, 5000.0, 5000.0),
+        joint_damping_nms_per_rad=(8.0, 8.0, 5.0, 5.0, 3.0, 2.0, 2.0),
+        motor_inertia_kgm2=(0.6, 0.6, 0.4, 0.4, 0.2, 0.08, 0.08),
         torque_loop_gain=2.0,
         viscous_nms_per_rad=(0.1, 0.1, 0.08, 0.08, 0.05, 0.03, 0.03),
         coulomb_nm=(0.15, 0.15, 0.1, 0.1, 0.06, 0.04, 0.04),
