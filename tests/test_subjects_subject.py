@@ -148,7 +148,7 @@ def test_the_subject_pushes_the_pen_on_to_the_end_past_stiction() -> None:
     """With the arm's spring alone the tool stalls where K |gap| falls under the stiction
     (1.5 N / ~210 N/m: 7 mm short; 6.4 mm measured without the push); the subject keeps pushing
     the pen on to the end of the path, as at a corner (a writer closes the figure, issue 9 item
-    4), to within the writing task's completion tolerance (2 mm; 1.4 mm measured)."""
+    4), to within the writing task's completion tolerance (2 mm; 1.0 mm measured)."""
     p = SubjectParams(motor_noise_cv=0.0, motor_noise_floor_n=0.0, tremor_amplitude_n=0.0)
     sub = Subject(
         p, SQUARE[:2], np.random.default_rng(0), repetition=5, hand="payload", view_normal=(0, 0, 1)
@@ -157,3 +157,26 @@ def test_the_subject_pushes_the_pen_on_to_the_end_past_stiction() -> None:
     k_along = float(sub.K[0, 0])  # the stroke runs along x
     assert 1.5 / k_along > 0.006  # where the spring alone would leave the tool
     assert closest < 0.002
+
+
+def test_the_closing_push_acts_along_the_path_and_is_bounded() -> None:
+    """Past the plan's end the subject pushes the pen on along the last stroke only (across it,
+    the visual correction acts: two integrators on one error ring up into a growing
+    oscillation), and never by more than its largest correction."""
+    p = SubjectParams(motor_noise_cv=0.0, motor_noise_floor_n=0.0, tremor_amplitude_n=0.0)
+    end = SQUARE[1]
+    for held, along in ((end + [0.0, 0.005, 0.0], False), (end - [0.005, 0.0, 0.0], True)):
+        sub = Subject(p, SQUARE[:2], np.random.default_rng(0), repetition=5, view_normal=(0, 0, 1))
+        x = sub.path.point(0.0)
+        sub.reset(x, 1e-3)
+        k = 0
+        while not sub.finished:  # the plan runs to its end with the tool on it
+            sub.wrench(k * 1e-3, sub.planned.copy(), np.zeros(3))
+            k += 1
+        for j in range(20000):  # then the tool is held 5 mm across / short of the end, 20 s
+            sub.wrench((k + j) * 1e-3, held, np.zeros(3))
+        push = sub.corner_push
+        if along:
+            assert push[0] == pytest.approx(p.max_correction_m) and push[1] == 0.0
+        else:  # nothing across; along, only what the delayed view of the plan's end gave
+            assert push[1] == 0.0 and abs(push[0]) < 0.002

@@ -9,10 +9,10 @@ Each control period `Subject.wrench`:
    (cross-track, the accuracy of 000) and how far it trails the plan along the path (lag);
 2. slows its pace when the cross-track error or its force grows (`HandTargetGenerator`), waits
    at each corner until it sees the pen there (pushing it on by an integral of the seen gap,
-   dropped when it goes on), at the end of the path keeps pushing the pen on to the end point
-   the same way (a writer closes the figure; friction would otherwise stall the pen millimetres
-   short, where the arm's spring alone no longer moves it), and corrects its hand target across
-   the path
+   dropped when it goes on), at the end of the path pushes the pen on to the end point the same
+   way, along the path (a writer closes the figure; friction would otherwise stall the pen
+   millimetres short, where the arm's spring alone no longer moves it), and corrects its hand
+   target across the path
    from the cross-track error (an integral visual correction, clamped; never along the path,
    so a correction built on one stroke does not push the pen past the next corner);
 3. sets its co-contraction sigma from the cross-track error (or a schedule), low-passed and seen
@@ -61,6 +61,10 @@ RESISTANCE_MAX_NS_PER_M = 200.0
 
 MAX_DWELL_S = 1.5
 """Longest a subject waits at a corner for the pen before it goes on anyway [s]."""
+
+CLOSING_TOLERANCE_M = 0.001
+"""How close along the path the subject must see the pen to the end of the path (the figure
+closed: the line meets its start) before it stops pushing it on [m]."""
 
 
 @dataclass(frozen=True)
@@ -225,9 +229,11 @@ class Subject(WrenchSource):
             self.started = self.start_when(seen[0:3])
         if self.started:
             self.planned, self.planned_v = self.plan.step(dt, slow, ready)
-        if self.plan.holding or self.plan.finished:  # push the pen on to the corner / the end
+        if self.plan.holding:  # push the pen on to the corner (past friction and a weak spring)
             self._dwell_s += dt
             self.corner_push += (dt * p.visual_gain_per_s) * to_plan
+        elif self.plan.finished:
+            self._close(to_plan)
         else:
             self._dwell_s = 0.0
             self.corner_push[:] = 0.0
@@ -274,6 +280,18 @@ class Subject(WrenchSource):
             self.x_h += dt * self.v_h
             self.force = grip
         return self.force
+
+    def _close(self, to_end: FloatArray) -> None:
+        """After the plan's end: push the pen on to the end point along the path's last direction
+        (the cross-track error stays the visual correction's), by the integral of the seen gap
+        while it is more than `CLOSING_TOLERANCE_M`, at most ``max_correction_m``."""
+        t = self.path.tangent(self.path.length)
+        along = float(to_end @ t)
+        if abs(along) > CLOSING_TOLERANCE_M:
+            self.corner_push += (self.dt * self.params.visual_gain_per_s * along) * t
+        c = math.sqrt(float(self.corner_push @ self.corner_push))
+        if c > self.params.max_correction_m:
+            self.corner_push *= self.params.max_correction_m / c
 
     def _off_path(self, x_seen: FloatArray, s_plan_m: float) -> FloatArray:
         """The seen pen's offset (3,) [m] from the path under it, across the path.
