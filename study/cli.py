@@ -335,6 +335,17 @@ def status(
     table.columns.name = None
     typer.echo(table.to_string(sparsify=False))
     typer.echo(summary.line())
+    if summary.running:
+        from study.studies.lock import lock_holder
+
+        holder = lock_holder(study)
+        if holder is None:
+            typer.echo(
+                f"no run holds {study} now: the {summary.running} trial(s) marked running were left by a "
+                f"stopped run and go back to pending at the next `study run {study}`"
+            )
+        else:
+            typer.echo(f"being run by pid {holder}")
 
 
 @subjects_app.command("add")

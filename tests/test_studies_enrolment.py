@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import os
 import sqlite3
 from pathlib import Path
 
@@ -238,6 +239,8 @@ def test_status_prints_integer_counts_and_the_totals(tmp_path: Path) -> None:
     text = cli.invoke(app, ["status", str(study)])
     assert text.exit_code == 0, text.output
     lines = text.output.strip().splitlines()
+    note = lines.pop()  # no run holds the lock: the running trial was left by a stopped run
+    assert note.startswith("no run holds") and "1 trial(s) marked running" in note
     assert lines[-1] == "3 of 8 done (2 completed, 1 limit), 1 running, 4 pending"
     assert ".0" not in text.output  # integers, not pivot_table's floats
     assert lines[0].split() == ["pending", "running", "completed", "limit"]  # the catalog's order
@@ -245,6 +248,11 @@ def test_status_prints_integer_counts_and_the_totals(tmp_path: Path) -> None:
     assert [r[:2] for r in rows] == [["scripted-s1", f"C{i}"] for i in range(1, 9)]
     cells = [[int(v) for v in r[2:]] for r in rows]  # int() refuses "1.0"
     assert [sum(col) for col in zip(*cells, strict=True)] == [4, 1, 2, 1]
+    from study.studies.lock import StudyLock
+
+    with StudyLock(study):  # a live run holds the lock: its running trial is its own
+        held = cli.invoke(app, ["status", str(study)]).output.strip().splitlines()
+    assert held[-1] == f"being run by pid {os.getpid()}"
     data = json.loads(cli.invoke(app, ["status", str(study), "--json"]).output)
     assert all(isinstance(r["trials"], int) for r in data["progress"])
     assert data["totals"] == {"trials": 8, "done": 3, "running": 1, "pending": 4, "by_status": truth}

@@ -139,3 +139,26 @@ def test_the_analysis_plan_is_frozen_with_the_study(tmp_path: Path) -> None:
     with pytest.raises(StudyError, match="metrics"):
         plan_study(_protocol(tmp_path), tmp_path / "other", analysis_plan=bad)
     assert not (tmp_path / "other").exists()
+
+
+def test_a_missing_log_is_refused_whatever_the_trial_s_status(tmp_path: Path) -> None:
+    """Every finished status keeps its log's checksum, a timed-out or failed trial's as well."""
+    import shutil
+    import sqlite3
+
+    from study.studies.catalog import FINISHED
+
+    study = plan_study(_protocol(tmp_path, duration=0.3), tmp_path / "study")
+    run_study(study)
+    log = next((study / "trials").glob("*.mcap"))
+    kept = tmp_path / "kept.mcap"
+    shutil.copyfile(log, kept)
+    for status in FINISHED:
+        with sqlite3.connect(study / "catalog.sqlite") as db:
+            db.execute("UPDATE trials SET status = ? WHERE trial_id = ?", (status, log.stem))
+        log.unlink()
+        with pytest.raises(StudyError, match="is missing"):
+            open_study(study)
+        shutil.copyfile(kept, log)
+        cat, _, _ = open_study(study)  # restored: accepted again
+        cat.close()

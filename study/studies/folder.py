@@ -151,7 +151,7 @@ def open_study(folder: Path) -> tuple[Catalog, Protocol, list[SubjectParams] | N
         cat.close()
         raise StudyError(f"{folder}/cohort.toml is missing or changed after planning; nothing was run")
     for t in cat.trials():
-        if t.status in ("completed", "unstable", "limit") and t.log_sha256:
+        if t.status in FINISHED and t.log_sha256:  # every finished trial's log, whatever its status
             log = folder / "trials" / f"{t.trial_id}.mcap"
             if not log.exists() or _sha256(log) != t.log_sha256:
                 cat.close()
