@@ -132,7 +132,7 @@ def test_protocol_is_frozen() -> None:
         (
             MINIMAL.replace("duration_s = 1.0", "duration_s = inf"),
             (),
-            ["protocol.duration_s = inf is not a number > 0"],
+            ["protocol.duration_s = inf is not a number in (0, 3600]"],
         ),
         (  # element of a vector out of range
             MINIMAL + "[controller]\nmass_kg = [1.0, -1.0, 1.0]\n",
@@ -171,7 +171,7 @@ def test_protocol_is_frozen() -> None:
         (
             MINIMAL.replace("duration_s = 1.0", ""),
             (),
-            ["missing required key protocol.duration_s (a number > 0)"],
+            ["missing required key protocol.duration_s (a number in (0, 3600])"],
         ),
         (  # conditions: unknown key, bad name, not a table
             MINIMAL + "[conditions.fast]\nmass = 2.0\n",
@@ -196,6 +196,7 @@ def test_protocol_is_frozen() -> None:
             ["controller.variable_floor_ns_per_m = 70 must be <= variable_a_ns_per_m = 60"],
         ),
         (MINIMAL, ("force.start_s=1.0",), ["force.start_s = 1 must be < protocol.duration_s"]),
+        (MINIMAL, ("duration_s=3600.5",), ["protocol.duration_s = 3600.5 (from --set)", "(0, 3600]"]),
         (
             MINIMAL.replace('"lwr4"', '"smartsix"') + "[controller]\nkind = 'impedance'\n",
             (),
@@ -422,6 +423,11 @@ def test_overrides_reach_conditions(tmp_path: Path) -> None:
     assert p.condition("high").controller.dci_mu == 2.0  # inherits the overridden base
     q = load(tmp_path, MINIMAL, "conditions.fast.mass_kg=0.5")
     assert [c.name for c in q.conditions] == ["fast"]  # a --set may create a condition
+    assert load(tmp_path, MINIMAL, "duration_s=3600").meta.duration_s == 3600.0  # the bound itself
+    two = load(tmp_path, MINIMAL, "conditions.fast.mass_kg=0.5", "conditions.slow.mass_kg=5")
+    assert [c.name for c in two.conditions] == ["fast", "slow"]  # ... several, in a file with none
+    typo = error(tmp_path, CONDITIONS, "conditions.loww.dci_mu=3")  # but a typo never adds one
+    assert "no condition 'loww'" in typo and "low, high, base" in typo and "--set" in typo
 
 
 def test_a_condition_is_checked_as_a_whole(tmp_path: Path) -> None:

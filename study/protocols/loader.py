@@ -250,6 +250,8 @@ class _Loader:
 
     def apply_overrides(self, doc: dict[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
         """The document with each ``dotted.key=value`` set (the file's dict is not modified)."""
+        declared = doc.get(_CONDITIONS)
+        named = list(declared) if isinstance(declared, dict) else []
         doc = copy.deepcopy(doc)
         for item in overrides:
             key, sep, text = item.partition("=")
@@ -261,6 +263,12 @@ class _Loader:
                 parts = ["protocol", key]
                 key = f"protocol.{key}"
             info = self._resolve(key, parts)
+            if parts[0] == _CONDITIONS and named and parts[1] not in named:
+                raise self.error(
+                    key,
+                    f"--set {key}: the file has no condition {parts[1]!r}; its conditions: "
+                    f"{', '.join(named)} (a --set creates conditions only in a file that declares none)",
+                )
             try:
                 value = parse_value(info, text)
             except _BadValueError as e:

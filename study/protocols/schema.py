@@ -263,7 +263,11 @@ class ProtocolMeta:
     name: str = param("Short name of the protocol (letters, digits, '_', '-')", pattern=NAME_PATTERN)
     task: Task = param("The task the runner executes")
     description: str = param("Free text for the reader of the run folder", "")
-    duration_s: float = param("Duration of one trial [s]", gt=0.0)
+    duration_s: float = param(
+        "Duration of one trial [s] (at most an hour: a trial's log is held in memory while it runs)",
+        gt=0.0,
+        le=3600.0,
+    )
     seed: int = param("Seed of the trial's numpy Generator (repetition r uses seed + r)", 0, ge=0)
     repetitions: int = param("Trials per condition", 1, ge=1)
 
