@@ -92,7 +92,9 @@ def _run(
     if seed is not None:
         overrides.append(f"protocol.seed={seed}")
     if cohort is not None:
-        overrides.append("subjects.source=cohort")
+        if not cohort.is_file():
+            _fail(f"cohort file not found: {cohort} (--cohort)")
+        overrides += ["subjects.source=cohort", f"subjects.cohort={cohort}"]
     try:
         proto = load_protocol(protocol, overrides)
         total = len(list(trials(proto, sample_subjects(proto, resolve_cohort(proto, cohort)))))
@@ -242,6 +244,12 @@ def plan(
         _fail(str(exc))
         return
     typer.echo(f"planned {folder}: run it with `study run {folder}`")
+    if not (folder / "analysis.toml").exists():
+        typer.echo(
+            f"note: no analysis plan was frozen with {folder} (none given with --plan, and no "
+            "analysis/<protocol>.toml beside the protocol); `study report` will need --plan FILE",
+            err=True,
+        )
 
 
 @app.command()
@@ -362,6 +370,8 @@ def subjects_add(
     from study.studies.folder import StudyError
     from study.studies.lock import StudyBusyError
 
+    if not (study / "catalog.sqlite").exists():
+        _fail(f"{study} is not a study folder (no catalog.sqlite; create one with `study plan`)")
     try:
         enrolled = enrol_participant(study, name, age, height_m, handedness)
     except (ValueError, StudyError, StudyBusyError) as exc:
@@ -385,6 +395,8 @@ def subjects_export_key(
     """The only way to link pseudonyms to participants: print (or export) the key."""
     from study.studies.registry import export_key
 
+    if not (study / "catalog.sqlite").exists():
+        _fail(f"{study} is not a study folder (no catalog.sqlite; create one with `study plan`)")
     if not (study / "participants.json").exists():
         _fail(f"{study} has no participant registry (register one with `study subjects add`)")
     key = pd.DataFrame([p.__dict__ for p in export_key(study)])
@@ -434,6 +446,8 @@ def report(
     from study.analysis.plan import PlanError, load_plan
     from study.analysis.report import ReportError, write_report
 
+    if not (folder / "results.csv").exists():
+        _fail(f"{folder} has no results.csv (not a finished `study run` output or study folder)")
     frozen = folder / "analysis.toml"  # a study's plan, frozen when it was planned
     try:
         out = write_report(folder, load_plan(plan or (frozen if frozen.exists() else _default_plan(folder))))

@@ -11,6 +11,7 @@ from scipy import stats
 from typer.testing import CliRunner
 
 from study.cli import app
+from study.studies.catalog import Catalog
 from study.studies.folder import plan_study, run_study
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -129,6 +130,22 @@ def test_report_of_a_study_resolves_the_blinded_codes(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     md = (study / "report" / "report.md").read_text()
     assert "d5-l1_1 vs d60-l1_1" in md and "= d60-l1_1" in md  # codes resolved, key in the report
+    assert "not finished" not in md
+    # a participant enrolled after the run: their trials are pending, and the report says so
+    added = runner.invoke(app, ["subjects", "add", str(study), "--name", "Ada", "--age", "36",
+                                "--height-m", "1.7", "--handedness", "left"])  # fmt: skip
+    assert added.exit_code == 0, added.output
+    pending = Catalog.open(study / "catalog.sqlite")
+    n_pending = sum(t.status == "pending" and not t.training for t in pending.trials())
+    pending.close()
+    assert n_pending == 8 * 2
+    assert runner.invoke(app, ["report", str(study), "--plan", str(plan)]).exit_code == 0
+    md = (study / "report" / "report.md").read_text()
+    assert f"not finished: {n_pending} measured trial(s) not run yet" in md
+    missing = pd.read_csv(study / "report" / "missing_subjects.csv")
+    assert set(missing["subject"]) == {"P01"} and len(missing) == 8  # every condition, none run
+    by_status = pd.read_csv(study / "report" / "trials_by_status.csv")
+    assert int(by_status.set_index("condition").loc["all", "pending"]) == n_pending
 
 
 def test_power_from_a_pilot(tmp_path: Path) -> None:
@@ -141,8 +158,12 @@ def test_power_from_a_pilot(tmp_path: Path) -> None:
     assert "5 and 4 subjects" in result.output  # S1 has no completed lconst trial
     bad = runner.invoke(app, ["power", str(run), "--metric", "nope", "--compare", "var,lconst"])
     assert bad.exit_code == 2 and "not a results column" in bad.output
+    text = runner.invoke(app, ["power", str(run), "--metric", "reason", "--compare", "var,lconst"])
+    assert text.exit_code == 2 and "'reason' is not a numeric column" in text.output
+    typo = runner.invoke(app, ["power", str(run), "--metric", "time_s", "--compare", "var,lconts"])
+    assert typo.exit_code == 2 and "'lconts' is not in the results" in typo.output and "var" in typo.output
     missing = runner.invoke(app, ["report", str(tmp_path / "empty")])
-    assert missing.exit_code == 2
+    assert missing.exit_code == 2 and "has no results.csv" in missing.output
 
 
 def test_bad_input_is_refused_and_writes_nothing(tmp_path: Path) -> None:

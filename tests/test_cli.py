@@ -148,7 +148,8 @@ def test_plan_schedule_run_status_of_a_study(tmp_path: Path) -> None:
     proto.write_text(
         (ROOT / "protocols" / "one-dof.toml").read_text().replace("duration_s = 7.0", "duration_s = 0.3")
     )
-    assert runner.invoke(app, ["plan", str(proto), "--out", str(study), "--seed", "4"]).exit_code == 0
+    planned = runner.invoke(app, ["plan", str(proto), "--out", str(study), "--seed", "4"])
+    assert planned.exit_code == 0 and "no analysis plan was frozen" in planned.output  # none beside it
     sheet = runner.invoke(app, ["schedule", str(study)])
     assert sheet.exit_code == 0 and "C1" in sheet.output and "var-l1_1" not in sheet.output  # blinded
     assert runner.invoke(app, ["schedule", str(study), "--csv", str(tmp_path / "sheet.csv")]).exit_code == 0
@@ -160,3 +161,24 @@ def test_plan_schedule_run_status_of_a_study(tmp_path: Path) -> None:
     again = runner.invoke(app, ["plan", str(proto), "--out", str(study)])
     assert again.exit_code == 2 and "already exists" in again.output
     assert runner.invoke(app, ["status", str(tmp_path)]).exit_code == 2
+    nowhere = str(tmp_path / "nowhere")
+    for command in (["subjects", "add", nowhere, "--name", "A", "--age", "30", "--height-m", "1.7",
+                     "--handedness", "right"], ["subjects", "export-key", nowhere]):  # fmt: skip
+        refused = runner.invoke(app, command)
+        assert refused.exit_code == 2 and "is not a study folder" in refused.output, refused.output
+    assert not (tmp_path / "nowhere").exists()
+
+
+def test_a_cohort_given_on_the_command_line_is_used_or_named_when_missing(tmp_path: Path) -> None:
+    cohort = ROOT / "subjects" / "default.toml"
+    out = tmp_path / "fs"
+    args = ["run", str(FORCE_STEP), "--out", str(out), "--set", "duration_s=0.3"]
+    result = runner.invoke(app, [*args, "--cohort", str(cohort)])  # force-step names no cohort
+    assert result.exit_code == 0, result.output
+    import json
+
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["cohort_file"] == str(cohort) and (out / "subjects.csv").exists()
+    gone = runner.invoke(app, [*args[:3], str(tmp_path / "fs2"), *args[4:], "--cohort", "nope.toml"])
+    assert gone.exit_code == 2 and "cohort file not found: nope.toml (--cohort)" in gone.output
+    assert not (tmp_path / "fs2").exists()

@@ -73,7 +73,11 @@ class ReportError(RuntimeError):
 
 
 def load_results(folder: Path) -> tuple[pd.DataFrame, dict[str, str], dict[str, object]]:
-    """Results with conditions unblinded, the key (code -> condition) and the provenance."""
+    """Results with conditions unblinded, the key (code -> condition) and the provenance.
+
+    For a study folder, the scheduled trials not run yet are rows too (status ``pending`` or
+    ``running``, no metrics), so a report of an unfinished study counts them as left out and names
+    the subjects they leave without a completed trial."""
     folder = Path(folder)
     path = folder / "results.csv"
     if not path.exists():
@@ -91,7 +95,15 @@ def load_results(folder: Path) -> tuple[pd.DataFrame, dict[str, str], dict[str, 
 
         cat = Catalog.open(folder / "catalog.sqlite")
         meta = cat.meta()
+        unrun = [t for t in cat.trials() if t.trial_id not in set(results["trial_id"])]
         cat.close()
+        if unrun:  # scheduled trials not run yet: reported as left out, never silently absent
+            rows = [
+                {"trial_id": t.trial_id, "subject": t.subject, "condition": t.condition_code,
+                 "repetition": t.repetition, "training": t.training, "status": t.status}
+                for t in unrun
+            ]  # fmt: skip
+            results = pd.concat([results, pd.DataFrame(rows)], ignore_index=True)
         key = json.loads(meta["blinding_key"])
         provenance = {k: v for k, v in meta.items() if k != "blinding_key"}
         results["condition_code"] = results["condition"]
@@ -239,6 +251,7 @@ class Accounting:
     missing: pd.DataFrame
     n_measured: int
     n_completed: int
+    n_unrun: int = 0
 
     def text(self, plan: AnalysisPlan) -> str:
         """One paragraph: which trials the statistics use, and the plan's explicit exceptions."""
@@ -254,7 +267,13 @@ class Accounting:
             if exceptions and plan.trials != "all"
             else ""
         )
-        return f"Training trials excluded. The statistics use {used}.{extra}"
+        unfinished = (
+            f" The study is not finished: {self.n_unrun} measured trial(s) not run yet (pending or "
+            "running) are counted as left out."
+            if self.n_unrun
+            else ""
+        )
+        return f"Training trials excluded. The statistics use {used}.{extra}{unfinished}"
 
 
 def account(results: pd.DataFrame) -> Accounting:
@@ -266,6 +285,7 @@ def account(results: pd.DataFrame) -> Accounting:
         missing_subjects(results),
         len(rows),
         len(completed(results)),
+        int(rows["status"].isin(("pending", "running")).sum()),
     )
 
 

@@ -162,7 +162,7 @@ def left_out(results: pd.DataFrame) -> pd.DataFrame:
     cols = [c for c in ("trial_id", "subject", "condition", "status") if c in rows]
     table = rows[cols].copy()
     table["cause"] = [cause(r) for r in _reasons(rows)]
-    table["reason"] = _reasons(rows).fillna("").astype(str).to_numpy()
+    table["reason"] = _reasons(rows).astype(object).fillna("").astype(str).to_numpy()
     return table.reset_index(drop=True)
 
 

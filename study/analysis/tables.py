@@ -65,9 +65,15 @@ def samples(
     per trial (indexed by trial id), or the per-subject means (indexed by subject; a subject with
     no such trial has no value)."""
     rows = analysed(results, trials)
-    rows = rows[rows["condition"] == condition]
     if metric not in rows:
         raise KeyError(f"metric {metric!r} is not a results column; columns: {', '.join(results.columns)}")
+    if not pd.api.types.is_numeric_dtype(rows[metric]) or pd.api.types.is_bool_dtype(rows[metric]):
+        numeric = [c for c in results.columns if pd.api.types.is_float_dtype(results[c])]
+        raise ValueError(f"metric {metric!r} is not a numeric column; numeric columns: {', '.join(numeric)}")
+    known = list(dict.fromkeys(results["condition"].astype(str)))
+    if condition not in known:
+        raise KeyError(f"condition {condition!r} is not in the results; conditions: {', '.join(known)}")
+    rows = rows[rows["condition"] == condition]
     if unit == "subject":
         return rows.groupby("subject")[metric].mean().dropna()
     return rows.set_index("trial_id")[metric].dropna()
