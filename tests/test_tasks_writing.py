@@ -79,6 +79,29 @@ def test_completion_needs_the_figure_traced_to_within_the_tolerance(left_mm: flo
         assert _trace(task, np.linspace(stop, task.path.length, 10))
 
 
+@pytest.mark.parametrize(("across_mm", "completes"), [(9.0, True), (11.0, False)])
+def test_passing_the_end_point_off_the_line_closes_the_figure_within_reach(
+    across_mm: float, completes: bool
+) -> None:
+    """Across the path, the end point is reached within `END_REACH_M` (1 cm): an offset there is
+    an accuracy matter, as anywhere on the figure; along it, within ``completion_tol_m``."""
+    from study.tasks.writing import END_REACH_M
+
+    assert END_REACH_M == 0.01
+    task = _task()
+    task.reset(np.array([-0.5, 0.0, 0.6]), 0.001)
+    L = task.path.length
+    assert not _trace(task, np.linspace(0.0, L - 0.02, 3000))
+    z = task.table.z_m - 0.0002
+    t = task.path.tangent(L)
+    normal = np.array([-t[1], t[0], 0.0])
+    done = False
+    for k, s in enumerate(np.linspace(L - 0.02, L, 41)):  # the last 2 cm, 9 or 11 mm to the side
+        p = task.path.point(float(s)) + across_mm * 1e-3 * normal
+        done = done or task.update(40.0 + 0.01 * k, np.array([p[0], p[1], z]), np.zeros(3))
+    assert done == completes
+
+
 def test_the_old_one_centimetre_tolerance_left_a_centimetre_undrawn() -> None:
     task = _task(completion_tol_m=0.01)
     task.reset(np.array([-0.5, 0.0, 0.6]), 0.001)

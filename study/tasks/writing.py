@@ -7,8 +7,9 @@ and, once it sees the pen there, traces the figure once, back to its starting po
 
 * Pen-down is the first contact with the paper.
 * Completion is the whole figure traced: the pen, down on the paper, has progressed along the
-  figure to within ``completion_tol_m`` of its end (the start point, after going round) and is
-  within ``completion_tol_m`` of that point.
+  figure to within ``completion_tol_m`` of its end (the start point, after going round), and it
+  is within `END_REACH_M` of that point (its distance across the path is an accuracy, not a
+  completeness matter: the area and centroid metrics measure it).
 * Execution time H runs from pen-down to completion; the length error is eq. (21) of 000 over
   the pen-down stretches; ``undrawn_m`` is the part of the figure the ink does not cover (pen-up
   gaps, and what is left at the start and the end; `study.tasks.metrics`).
@@ -34,6 +35,11 @@ FloatArray = NDArray[np.float64]
 
 SAMPLE_SPACING_M = 0.001
 """Spacing of the reference samples the pen's progress and the metrics are measured on [m]."""
+
+END_REACH_M = 0.01
+"""How far from the figure's end point (across the path, as anywhere on the figure) the pen may
+pass and still close the figure; how far along the path it may stop short is ``completion_tol_m``
+[m]."""
 
 
 class LoopFrom:
@@ -193,10 +199,10 @@ class WritingTask(TrialTask):
 
     def traced(self, x: FloatArray) -> bool:
         """The pen at ``x`` has gone round the whole figure: its progress is within
-        ``completion_tol_m`` of the end (in arc length) and it is within ``completion_tol_m`` of
-        the end point (in the plane)."""
+        ``completion_tol_m`` of the end (in arc length) and it is within `END_REACH_M` of the end
+        point (in the plane)."""
         left_m = self.path.length - float(self.samples_s[self._progress_i])
-        near_end = float(np.hypot(*(x[:2] - self.samples[-1, :2]))) <= self.completion_tol_m
+        near_end = float(np.hypot(*(x[:2] - self.samples[-1, :2]))) <= END_REACH_M
         return left_m <= self.completion_tol_m + 1e-12 and near_end
 
     def reference_point(self) -> FloatArray:
