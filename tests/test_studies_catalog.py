@@ -83,3 +83,31 @@ def test_missing_corrupted_and_foreign_catalogs_are_refused(tmp_path: Path) -> N
         Catalog.open(foreign)
     with pytest.raises(CatalogError, match="already exists"):
         Catalog.create(foreign, {})
+
+
+def test_a_catalog_planned_before_the_timeout_status_takes_it_and_keeps_its_rows(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import study.studies.catalog as catalog
+
+    old_trials = catalog._TRIALS.replace(" 'timeout',", "")  # the trial table of the first format
+    assert old_trials != catalog._TRIALS
+    monkeypatch.setattr(catalog, "_SCHEMA", catalog._SCHEMA.replace(catalog._TRIALS, old_trials))
+    cat = _catalog(tmp_path)
+    cat.claim("t0")
+    cat.finish("t0", "completed", 1.5, "trials/t0.mcap", "ab", {"x": 1.0})
+    cat.claim("t1")
+    with pytest.raises(sqlite3.IntegrityError):  # the old table refuses the new status
+        cat.finish("t1", "timeout", 2.0, None, None, {})
+    cat.close()
+    monkeypatch.undo()
+    before = sqlite3.connect(tmp_path / "catalog.sqlite").execute("SELECT * FROM trials").fetchall()
+    cat = Catalog.open(tmp_path / "catalog.sqlite")  # rebuilt in place
+    after = sqlite3.connect(tmp_path / "catalog.sqlite").execute("SELECT * FROM trials").fetchall()
+    assert after == before  # every row and column as it was
+    cat.finish("t1", "timeout", 2.0, None, None, {})
+    assert [t.status for t in cat.trials()] == ["completed", "timeout", "pending"]
+    cat.close()
+    again = Catalog.open(tmp_path / "catalog.sqlite")  # nothing left to rebuild
+    assert [t.status for t in again.trials()] == ["completed", "timeout", "pending"]
+    again.close()

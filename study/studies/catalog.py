@@ -38,7 +38,10 @@ CREATE TABLE IF NOT EXISTS sessions (
     ordinal INTEGER NOT NULL,
     condition_order TEXT NOT NULL
 );
-CREATE TABLE IF NOT EXISTS trials (
+"""
+
+#: The trial table (`Catalog.open` rebuilds it in a catalog planned before a status was added).
+_TRIALS = """CREATE TABLE IF NOT EXISTS trials (
     trial_id TEXT PRIMARY KEY,
     ordinal INTEGER NOT NULL UNIQUE,
     session_id TEXT NOT NULL REFERENCES sessions (session_id),
@@ -58,6 +61,7 @@ CREATE TABLE IF NOT EXISTS trials (
     metrics_json TEXT
 );
 """
+_SCHEMA += _TRIALS
 
 
 class CatalogError(RuntimeError):
@@ -117,7 +121,27 @@ class Catalog:
         if row is None or row[0] != FORMAT:
             found = row[0] if row else "none"
             raise CatalogError(f"{path} is a foreign catalog (format {found!r}, expected {FORMAT!r})")
+        cls._accept_every_status(db)
         return cls(path, db)
+
+    @staticmethod
+    def _accept_every_status(db: sqlite3.Connection) -> None:
+        """Rebuild the trial table of a catalog planned before a status existed (e.g. ``timeout``),
+        in one transaction, rows unchanged, so an older study resumes and records every status."""
+        query = "SELECT sql FROM sqlite_master WHERE type = 'table' AND name = 'trials'"
+        (sql,) = db.execute(query).fetchone()
+        if all(f"'{s}'" in sql for s in STATUSES):
+            return
+        db.execute("BEGIN IMMEDIATE")
+        try:
+            db.execute("ALTER TABLE trials RENAME TO trials_before")
+            db.execute(_TRIALS)
+            db.execute("INSERT INTO trials SELECT * FROM trials_before")
+            db.execute("DROP TABLE trials_before")
+        except BaseException:
+            db.execute("ROLLBACK")
+            raise
+        db.execute("COMMIT")
 
     @staticmethod
     def _connect(path: Path) -> sqlite3.Connection:
@@ -211,13 +235,7 @@ class Catalog:
         if status not in FINISHED:
             raise ValueError(f"status {status!r} is not one of: {', '.join(FINISHED)}")
         with self.transaction() as db:
-            try:
-                cur = self._record(db, trial_id, status, wall_s, log_path, log_sha256, metrics)
-            except sqlite3.IntegrityError as exc:  # a catalog planned before this status existed
-                raise CatalogError(
-                    f"{self.path} does not accept the status {status!r} ({exc}); it was planned by an "
-                    "older version: plan the study again"
-                ) from None
+            cur = self._record(db, trial_id, status, wall_s, log_path, log_sha256, metrics)
             if cur.rowcount != 1:
                 raise CatalogError(f"trial {trial_id} was not running; its result was not recorded")
 
