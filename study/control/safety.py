@@ -295,9 +295,9 @@ class SafetyMonitor:
         if code == _NONFINITE:
             return Verdict(True, "unstable", "divergence: non-finite state or command")
         if code == _SPEED:
-            return Verdict(True, "limit", f"speed limit: {value:.3f} m/s > {lim.max_speed_m_s} m/s")
+            return Verdict(True, "limit", f"speed limit: {value:.4f} m/s > {lim.max_speed_m_s:g} m/s")
         if code == _FORCE:
-            return Verdict(True, "limit", f"force limit: {value:.1f} N > {lim.max_force_n} N")
+            return Verdict(True, "limit", f"force limit: {value:.2f} N > {lim.max_force_n:g} N")
         if code == _JOINT:
             j = int(value)
             return Verdict(True, "limit", f"joint limit: joint {j + 1} at {np.degrees(q[j]):.1f} deg")
