@@ -8,8 +8,13 @@ Seed 000, Table I and Figs. 15-16 (Section VII-D), on condition means over subje
 * effort: higher damping needs more force, mean force hconst > var > lconst (000 Fig. 16);
 
 with realistic trials: every trial completes (no instability, no safety stop), in under 30 s
-(000 Section VII-B), with cm-level length errors. The default test is the reduced study of
-``study demo`` (3 subjects, no training, one repetition); the slow one runs the full protocol
+(000 Section VII-B), with cm-level length errors. The default test is a reduced study: 3 subjects
+with the protocol's own training trial and two measured repetitions (000's subjects were trained).
+Fewer trials per subject cannot carry the time contrast: in the subject model var's advantage comes
+with practice (hconst - var over five full studies: -0.06 to +1.0 s on the first measured trial
+after the training one, +2.2 to +2.9 s on the second; docs/acceptance.md), so the reduced
+study of ``study demo`` (no training, one repetition) shows var about as slow as hconst. The slow
+one runs the full protocol
 for several cohort seeds. A default test reruns the one trial that drove joint 6 into its limit
 before the joint-limit term of issue 9. The numbers measured are in docs/acceptance.md.
 """
@@ -28,7 +33,7 @@ from study.subjects.cohort import load_cohort
 ROOT = Path(__file__).resolve().parent.parent
 PROTOCOL = ROOT / "protocols" / "writing-task.toml"
 COHORT = ROOT / "subjects" / "default.toml"
-REDUCED = ["subjects.n=3", "subjects.training_repetitions=0", "protocol.repetitions=1"]
+REDUCED = ["subjects.n=3"]  # the protocol's training trial and two measured repetitions
 
 
 def _cohort_with_seed(tmp_path: Path, seed: int) -> Path:
