@@ -235,26 +235,14 @@ class Catalog:
         if status not in FINISHED:
             raise ValueError(f"status {status!r} is not one of: {', '.join(FINISHED)}")
         with self.transaction() as db:
-            cur = self._record(db, trial_id, status, wall_s, log_path, log_sha256, metrics)
+            cur = db.execute(
+                "UPDATE trials SET status = ?, finished_unix = ?, wall_s = ?, log_path = ?, "
+                "log_sha256 = ?, metrics_json = ? WHERE trial_id = ? AND status = 'running'",
+                (status, time.time(), wall_s, log_path, log_sha256,
+                 json.dumps(dict(metrics), default=float), trial_id),
+            )  # fmt: skip
             if cur.rowcount != 1:
                 raise CatalogError(f"trial {trial_id} was not running; its result was not recorded")
-
-    @staticmethod
-    def _record(
-        db: sqlite3.Connection,
-        trial_id: str,
-        status: str,
-        wall_s: float,
-        log_path: str | None,
-        log_sha256: str | None,
-        metrics: Mapping[str, Any],
-    ) -> sqlite3.Cursor:
-        return db.execute(
-            "UPDATE trials SET status = ?, finished_unix = ?, wall_s = ?, log_path = ?, "
-            "log_sha256 = ?, metrics_json = ? WHERE trial_id = ? AND status = 'running'",
-            (status, time.time(), wall_s, log_path, log_sha256, json.dumps(dict(metrics), default=float),
-             trial_id),
-        )  # fmt: skip
 
     # --------------------------------------------------------------------- reading
     def trials(self, status: str | None = None) -> list[TrialRecord]:
