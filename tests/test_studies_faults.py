@@ -32,13 +32,13 @@ CLI = [sys.executable, "-m", "study.cli"]
 COLS = ["trial_id", "condition", "status", "max_force_n", "work_j", "settle_force_sign_changes"]
 
 
-def _protocol(folder: Path) -> Path:
-    """one-dof.toml, 4 s trials, 8 conditions x 2 repetitions: 16 trials of ~0.3 s of CPU."""
+def _protocol(folder: Path, duration_s: float = 4.0, name: str = "one-dof.toml") -> Path:
+    """one-dof.toml, 8 conditions x 2 repetitions of ``duration_s`` (4 s: 16 trials of ~0.3 s of
+    CPU; 0.6 s: logs of ~150 kB each)."""
     text = (ROOT / "protocols" / "one-dof.toml").read_text()
-    path = folder / "one-dof.toml"
-    path.write_text(
-        text.replace("duration_s = 7.0", "duration_s = 4.0").replace("repetitions = 1", "repetitions = 2")
-    )
+    path = folder / name
+    text = text.replace("duration_s = 7.0", f"duration_s = {duration_s}")
+    path.write_text(text.replace("repetitions = 1", "repetitions = 2"))
     return path
 
 
@@ -224,13 +224,7 @@ def test_a_worker_killed_alone_has_its_trial_retried_and_the_run_goes_on(
 
 # ------------------------------------------------------------------------------ a full disk
 def _small_protocol(folder: Path) -> Path:
-    """one-dof.toml, 0.6 s trials, 8 conditions x 2 repetitions (each log ~150 kB)."""
-    text = (ROOT / "protocols" / "one-dof.toml").read_text()
-    path = folder / "small.toml"
-    path.write_text(
-        text.replace("duration_s = 7.0", "duration_s = 0.6").replace("repetitions = 1", "repetitions = 2")
-    )
-    return path
+    return _protocol(folder, duration_s=0.6, name="small.toml")
 
 
 def _fill_disk_after(monkeypatch: pytest.MonkeyPatch, budget_bytes: int) -> None:
