@@ -49,7 +49,7 @@ from study.subjects.arm import principal_frame
 from study.subjects.delay import DelayLine
 from study.subjects.guidance import HandTargetGenerator
 from study.subjects.params import SubjectParams
-from study.subjects.path import Path, PolylinePath, as_path
+from study.subjects.path import Path, PolylinePath, as_path, off_path
 
 HandMode = Literal["grip", "payload"]
 
@@ -395,19 +395,10 @@ class Subject(WrenchSource):
         the last one, from `LOOK_AHEAD_M` further on and from the seen plan (past a corner the
         first one stalls), keeping the nearest foot, never ahead of the plan; ``lag_m`` is how
         far it trails the plan."""
-        best, best_d = self._s_pen, np.zeros(3)
-        best_n = math.inf
-        for s0 in (self._s_pen, min(self._s_pen + LOOK_AHEAD_M, s_plan_m), s_plan_m):
-            d = x_seen - self.path.point(s0)
-            s = min(max(s0 + float(d @ self.path.tangent(s0)), 0.0), s_plan_m)
-            d = x_seen - self.path.point(s)
-            n = float(d @ d)
-            if n < best_n:
-                best, best_d, best_n = s, d, n
+        best, off = off_path(self.path, x_seen, self._s_pen, s_plan_m, LOOK_AHEAD_M, self._view_n)
         self._s_pen = best
         self.lag_m = s_plan_m - best
-        t = self.path.tangent(best)
-        return self._in_view(best_d - float(best_d @ t) * t)
+        return off
 
     def _learn_resistance(self, f_seen: FloatArray, v_seen: FloatArray) -> None:
         """Update the felt resistance of the tool, (f . v) / |v|^2 [N s/m], as a function of the

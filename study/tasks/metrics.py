@@ -24,6 +24,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 import pandas as pd
+from numba import njit
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
@@ -98,23 +99,38 @@ def deviation_area(
     ds = drawn_steps(drawn, pen_down)
     if not ds.any():
         return 0.0
-    d = np.array([_distance_to_polyline(p, reference) for p in drawn])
+    d = distances_to_polyline(drawn, reference)
     return float((0.5 * (d[1:] + d[:-1]) * ds).sum())
 
 
 def advance_progress(samples_xy: FloatArray, i0: int, p_xy: FloatArray, window: int = PROGRESS_WINDOW) -> int:
     """The pen's progress along a sampled reference (k, 2): the index of the sample closest to
     ``p_xy`` among the ``window`` samples from ``i0`` on (never backwards)."""
-    ahead = samples_xy[i0 : i0 + window]
-    return i0 + int(np.argmin(np.sum((ahead - p_xy[:2]) ** 2, axis=1)))
+    return int(_advance(samples_xy, i0, float(p_xy[0]), float(p_xy[1]), window))
 
 
 def progress_indices(samples_xy: FloatArray, xy: FloatArray, start: int = 0) -> NDArray[np.int_]:
     """`advance_progress` over a pen track (n, 2) from sample ``start``: one index per row (n,)."""
-    out = np.empty(len(xy), dtype=int)
+    return _progress(samples_xy, np.asarray(xy, dtype=float), start, PROGRESS_WINDOW)
+
+
+@njit(cache=True)
+def _advance(samples_xy: FloatArray, i0: int, x: float, y: float, window: int) -> int:
+    best, best_d = i0, math.inf
+    for i in range(i0, min(i0 + window, samples_xy.shape[0])):
+        dx, dy = samples_xy[i, 0] - x, samples_xy[i, 1] - y
+        d = dx**2 + dy**2
+        if d < best_d:
+            best, best_d = i, d
+    return best
+
+
+@njit(cache=True)
+def _progress(samples_xy: FloatArray, xy: FloatArray, start: int, window: int) -> NDArray[np.int_]:
+    out = np.empty(xy.shape[0], dtype=np.int64)
     i = start
-    for k, p in enumerate(xy):
-        i = advance_progress(samples_xy, i, p)
+    for k in range(xy.shape[0]):
+        i = _advance(samples_xy, i, xy[k, 0], xy[k, 1], window)
         out[k] = i
     return out
 
@@ -135,13 +151,30 @@ def undrawn_length(
     return float(s[-1] - ds.sum())
 
 
-def _distance_to_polyline(p: FloatArray, poly: FloatArray) -> float:
-    a, b = poly[:-1], poly[1:]
-    ab = b - a
-    denom = np.einsum("ij,ij->i", ab, ab)
-    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.where(denom > 0, denom, 1.0), 0.0, 1.0)
-    closest = a + t[:, None] * ab
-    return float(np.min(np.linalg.norm(closest - p, axis=1)))
+def distances_to_polyline(points: FloatArray, poly: FloatArray) -> FloatArray:
+    """Distance (k,) [m] of each point (k, 2) to the polyline (m, 2) (the nearest of its segments;
+    a segment of zero length is its point)."""
+    return _distances(np.ascontiguousarray(points, dtype=float), np.ascontiguousarray(poly, dtype=float))
+
+
+@njit(cache=True)
+def _distances(points: FloatArray, poly: FloatArray) -> FloatArray:
+    out = np.empty(points.shape[0])
+    for k in range(points.shape[0]):
+        px, py = points[k, 0], points[k, 1]
+        best = math.inf
+        for j in range(poly.shape[0] - 1):
+            ax, ay = poly[j, 0], poly[j, 1]
+            abx, aby = poly[j + 1, 0] - ax, poly[j + 1, 1] - ay
+            denom = abx * abx + aby * aby
+            t = ((px - ax) * abx + (py - ay) * aby) / (denom if denom > 0 else 1.0)
+            t = min(max(t, 0.0), 1.0)
+            dx, dy = ax + t * abx - px, ay + t * aby - py
+            d = dx * dx + dy * dy
+            if d < best:
+                best = d
+        out[k] = math.sqrt(best)
+    return out
 
 
 def work_done(force: FloatArray, velocity: FloatArray, dt_s: float) -> float:

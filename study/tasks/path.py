@@ -18,6 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from study.subjects import path_table
+from study.subjects.path_table import LENGTH, S0, PathTable, arc_row, line_row
+
 FloatArray = NDArray[np.float64]
 
 
@@ -40,18 +43,12 @@ class Piece:
             raise ValueError("an arc needs radius_m > 0 and a non-zero sweep_deg")
 
 
-@dataclass(frozen=True)
-class _Segment:
-    s0: float
-    length: float
-    start: FloatArray  # (2,)
-    heading: float  # rad, at the segment start
-    radius: float  # 0 for lines
-    sign: float  # +1 counter-clockwise, -1 clockwise (arcs)
-
-
 class PlanarPath:
     """A path of lines and arcs on the horizontal plane z = plane_z_m (base frame).
+
+    The pieces become a segment table (`study.subjects.path_table.PathTable`, ``table``): the
+    arc-length breakpoints and each segment's start, heading, radius and centre, evaluated by
+    compiled kernels.
 
     Args:
         start_m: Start point on the plane, (x, y) [m].
@@ -67,7 +64,7 @@ class PlanarPath:
             raise ValueError("a path needs at least one line or arc")
         self.plane_z_m = float(plane_z_m)
         self.pieces = tuple(pieces)
-        segments: list[_Segment] = []
+        rows: list[FloatArray] = []
         corners: list[float] = []
         pos = np.asarray(start_m, dtype=float)[:2].copy()
         heading = math.radians(heading_deg)
@@ -78,55 +75,36 @@ class PlanarPath:
                 corners.append(s)
                 continue
             if piece.kind == "line":
-                seg = _Segment(s, piece.length_m, pos.copy(), heading, 0.0, 1.0)
-                pos = pos + piece.length_m * np.array([math.cos(heading), math.sin(heading)])
+                direction = np.array([math.cos(heading), math.sin(heading)])
+                row = line_row(s, piece.length_m, np.r_[pos, self.plane_z_m], np.r_[direction, 0.0])
+                pos = pos + piece.length_m * direction
             else:
                 sweep = math.radians(piece.sweep_deg)
                 length = piece.radius_m * abs(sweep)
-                seg = _Segment(s, length, pos.copy(), heading, piece.radius_m, math.copysign(1.0, sweep))
-                pos = self._arc_point(seg, length)
+                row = arc_row(
+                    s, length, pos.copy(), self.plane_z_m, heading, piece.radius_m, math.copysign(1.0, sweep)
+                )
+                pos = _arc_end(row)
                 heading += sweep
-            segments.append(seg)
-            s += seg.length
-        self._segments = tuple(segments)
-        self._s0 = np.array([g.s0 for g in segments])
+            rows.append(row)
+            s += float(row[LENGTH])
+        self.table = PathTable(np.array(rows), s)
         self.corner_s = tuple(c for c in corners if 0.0 < c < s)
         self._length = s
-
-    @staticmethod
-    def _arc_point(seg: _Segment, u: float) -> FloatArray:
-        """Point at distance u along an arc segment (2,)."""
-        c = seg.start + seg.sign * seg.radius * np.array([-math.sin(seg.heading), math.cos(seg.heading)])
-        phi = seg.heading - seg.sign * math.pi / 2 + seg.sign * u / seg.radius
-        return c + seg.radius * np.array([math.cos(phi), math.sin(phi)])
 
     # -------------------------------------------------------------- Path protocol
     @property
     def length(self) -> float:
         return self._length
 
-    def _locate(self, s: float) -> tuple[_Segment, float]:
-        s = min(max(s, 0.0), self._length)
-        i = int(np.searchsorted(self._s0, s, side="right")) - 1
-        seg = self._segments[max(i, 0)]
-        return seg, s - seg.s0
-
     def point(self, s: float) -> FloatArray:
-        seg, u = self._locate(s)
-        if seg.radius == 0.0:
-            xy = seg.start + u * np.array([math.cos(seg.heading), math.sin(seg.heading)])
-        else:
-            xy = self._arc_point(seg, u)
-        return np.array([xy[0], xy[1], self.plane_z_m])
+        return self.table.point(s)
 
     def tangent(self, s: float) -> FloatArray:
-        seg, u = self._locate(s)
-        h = seg.heading + (seg.sign * u / seg.radius if seg.radius else 0.0)
-        return np.array([math.cos(h), math.sin(h), 0.0])
+        return self.table.tangent(s)
 
     def curvature(self, s: float) -> float:
-        seg, _ = self._locate(s)
-        return 1.0 / seg.radius if seg.radius else 0.0
+        return self.table.curvature(s)
 
     # ---------------------------------------------------------------- task helpers
     @property
@@ -139,16 +117,23 @@ class PlanarPath:
     def sample(self, ds_m: float = 0.001) -> FloatArray:
         """Points at most ``ds_m`` apart along the path, on every sharp corner and both ends,
         (k, 3) (at the arc lengths `arc_grid` gives)."""
-        return np.array([self.point(s) for s in arc_grid(self._length, self.corner_s, ds_m)])
+        return self.table.points(arc_grid(self._length, self.corner_s, ds_m))
 
     def project(self, x: FloatArray, ds_m: float = 0.001) -> tuple[float, float]:
         """Arc length of the closest sample (``ds_m`` apart) to x (in the plane) and the distance
         to it [m]."""
         s = arc_grid(self._length, self.corner_s, ds_m)
-        pts = np.array([self.point(u) for u in s])
+        pts = self.table.points(s)
         d = np.linalg.norm(pts[:, :2] - np.asarray(x, dtype=float)[:2], axis=1)
         i = int(np.argmin(d))
         return float(s[i]), float(d[i])
+
+
+def _arc_end(row: FloatArray) -> FloatArray:
+    """End point (2,) of the arc of table row ``row`` (the kernel, at u = its length)."""
+    alone = row.copy()
+    alone[S0] = 0.0
+    return path_table.point(alone[None, :], float(alone[LENGTH]), -1.0, float(alone[LENGTH]))[:2]
 
 
 #: The default closed writing figure, in a 0.20 m x 0.15 m box (lengths at scale 1).
