@@ -4,7 +4,12 @@ Trials are subjects x conditions x (training + measured repetitions), subject by
 within a subject, condition by condition (counterbalancing belongs to study plans). A trial is
 fully determined by the protocol, its condition, its subject, its repetition and the seed: its
 generator is seeded from (protocol seed, subject index, condition index, repetition, training),
-so a trial gives the same numbers whether it runs alone, in a batch or in another process.
+so a trial gives the same numbers whether it runs alone, in a batch or in another process
+(`study.trial_spec.TrialSpec`).
+
+The runner knows no task by name: the task of a trial is the one ``protocol.task`` names in the
+task registry (`study.tasks.registry`), declared by its own module, which builds it
+(`build_task`) and, for a ``trajectory`` controller, the programmed motion's controller.
 
 Output folder (``--out DIR``):
     results.csv           one row per trial (columns `RESULT_COLUMNS`, then task-specific
@@ -29,7 +34,6 @@ import os
 import platform
 import subprocess
 import time
-import zlib
 from collections.abc import Callable, Generator, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,7 +47,7 @@ from study.control.controller import Controller
 from study.control.safety import SafetyLimits, SafetyMonitor
 from study.faults import DiskFullError, disk_full_message, is_disk_full
 from study.pool import Retrying, WorkerDied, run_in_pool
-from study.protocols import Condition, ControllerSpec, Protocol, dump_toml
+from study.protocols import ControllerSpec, Protocol, dump_toml
 from study.robots import lwr4, smartsix
 from study.robots.description import RobotDescription
 from study.robots.hardware import HardwareEffects
@@ -55,7 +59,8 @@ from study.stability.check import ConditionCheck, design_record, design_table, g
 from study.stability.errors import StabilityDesignError
 from study.subjects.cohort import load_cohort, sample_cohort, subjects_table
 from study.subjects.params import SubjectParams
-from study.tasks.task import TrialTask
+from study.tasks.registry import build_task as build_task  # re-exported: the task of a trial
+from study.trial_spec import TrialSpec as TrialSpec  # re-exported (it lived here)
 
 #: Columns of results.csv, in order (task-specific metrics follow them).
 RESULT_COLUMNS = (
@@ -69,50 +74,6 @@ RESULT_COLUMNS = (
 
 class RunError(RuntimeError):
     """A run cannot start (the output folder would be overwritten, a cohort is missing, ...)."""
-
-
-@dataclass(frozen=True)
-class TrialSpec:
-    """Everything one trial needs; picklable, so it can be shipped to a worker process."""
-
-    protocol: Protocol
-    condition: Condition
-    condition_index: int
-    subject: SubjectParams | None
-    subject_index: int
-    repetition: int
-    training: bool
-    scheduled_id: str | None = None
-    condition_code: str | None = None
-    hardware_edit: Callable[[HardwareEffects], HardwareEffects] | None = None
-    """Changes the robot's default hardware effects (e.g. one switched off to find which sets the
-    stability boundary, `study.stability.region`); a picklable module-level function or partial."""
-
-    @property
-    def subject_id(self) -> str:
-        return self.subject.subject_id if self.subject is not None else "scripted"
-
-    @property
-    def trial_id(self) -> str:
-        """``<subject>-<condition>-r<rep>`` (``-t<rep>`` for training), or the study schedule's
-        blinded id (``<subject>-<code>-r<rep>``) for a trial of a planned study."""
-        if self.scheduled_id is not None:
-            return self.scheduled_id
-        kind = "t" if self.training else "r"
-        return f"{self.subject_id}-{self.condition.name}-{kind}{self.repetition:02d}"
-
-    def table(self, name: str) -> Any:
-        """Protocol table ``name`` (TOML name) as this trial's condition sees it."""
-        return self.protocol.spec(self.condition, name)
-
-    @property
-    def seed_sequence(self) -> np.random.SeedSequence:
-        m = self.protocol.meta
-        if self.scheduled_id is not None:  # a planned study: the study seed and the trial's id
-            return np.random.SeedSequence([m.seed, zlib.crc32(self.scheduled_id.encode())])
-        return np.random.SeedSequence(
-            [m.seed, self.subject_index, self.condition_index, self.repetition, int(self.training)]
-        )
 
 
 def resolve_cohort(protocol: Protocol, cohort: Path | None = None) -> Path | None:
@@ -245,12 +206,11 @@ def build_plant_and_controller(spec: TrialSpec, rng: np.random.Generator) -> tup
         torque = TorquePlant(desc, hw, dt, substeps, rng, flexible_links=flexible)
         torque.ft_sensor = c.force_source == "sensor"
         plant, controller = torque, _impedance(model, c, q0, dt, rng)
-    elif c.kind == "trajectory":  # the robot moves the handle itself (identification, 001 5.1)
+    elif c.kind == "trajectory":  # the robot moves the handle along the task's programmed motion
         from study.robots.position_plant import PositionPlant
-        from study.tasks.identification import trajectory_controller
 
         plant = PositionPlant(desc, hw, dt, substeps, rng, flexible_links=flexible)
-        controller = trajectory_controller(spec, model, dt)
+        controller = _programmed_controller(spec, model, dt)
     else:
         from study.control.admittance import AdmittanceController, AdmittanceParams
         from study.robots.position_plant import PositionPlant
@@ -265,66 +225,18 @@ def build_plant_and_controller(spec: TrialSpec, rng: np.random.Generator) -> tup
     return plant, controller
 
 
-def start_fraction(subject_id: str) -> float:
-    """Where on a closed figure a subject likes to start (fixed per subject, 000 Section VII-B)."""
-    return float(np.random.default_rng(zlib.crc32(subject_id.encode())).random())
+def _programmed_controller(spec: TrialSpec, model: ControlModel, dt: float) -> Controller:
+    """The controller of a ``trajectory`` condition: the task's own (`TaskKind.controller`)."""
+    from study.tasks import registry
 
-
-def build_task(spec: TrialSpec, plant: Plant, rng: np.random.Generator) -> TrialTask:
-    """The task of the protocol for this trial."""
-    proto = spec.protocol
-    task = proto.meta.task
-    if task == "force-step":
-        from study.tasks.force_step import ForceStepTask
-
-        force = spec.table("force")
-        return ForceStepTask(force.newton, force.start_s)
-    if task == "one-dof":
-        from study.tasks.one_dof import OneDofTask
-
-        o = spec.table("one_dof")
-        return OneDofTask(o.displacement_m, o.motion_time_s, o.stiffness_n_per_m, o.time_law)
-    if task == "writing":
-        from study.tasks.program import parse_program
-        from study.tasks.writing import WritingTask
-
-        w = spec.table("writing")
-        subject = spec.subject or SubjectParams()
-        x0, _ = plant.tool_state()
-        return WritingTask(
-            parse_program(w.path),
-            x0,
-            w.origin_offset_m,
-            start_fraction(subject.subject_id),
-            subject,
-            rng,
-            repetition=spec.repetition + (0 if spec.training else proto.subjects.training_repetitions),
-            heading_deg=w.heading_deg,
-            scale=w.scale,
-            press_force_n=w.press_force_n,
-            pen_down_tol_m=w.pen_down_tol_m,
-            completion_tol_m=w.completion_tol_m,
-            friction=w.friction,
-            law=proto.subjects.time_law,
-            hand=proto.subjects.hand,
+    kind = registry.get(spec.protocol.meta.task)
+    if kind.controller is None:
+        raise RunError(
+            f"controller.kind = 'trajectory' moves the robot along a motion the task programs; "
+            f"task {kind.name!r} programs none (tasks that do: "
+            f"{', '.join(k.name for k in registry.all_kinds() if k.controller is not None)})"
         )
-    if task in ("linear-guidance", "circular-guidance"):
-        from study.tasks import guidance
-
-        return guidance.build(spec, plant, rng)
-    if task == "identification":
-        from study.tasks import identification
-
-        return identification.build(spec, plant, rng)
-    if task == "stability-probe":
-        from study.tasks import stability_probe
-
-        return stability_probe.build(spec, plant, rng)
-    if task == "disturbance":
-        from study.tasks import disturbance
-
-        return disturbance.build(spec, plant, rng)
-    raise RunError(f"task {task!r} is declared in the schema but has no runner yet")
+    return kind.controller(spec, model, dt)
 
 
 def _monitor(spec: TrialSpec, plant: Plant) -> SafetyMonitor:

@@ -115,8 +115,8 @@ def test_the_trial_that_reached_joint_6_limit_completes_with_the_joint_limit_ter
     still stops at joint 6. Both on the figure placed as it was then, with S02's start point (on
     the first line, 0.29 of the 0.657 m figure) under the pen: on the one sheet of the protocols
     the figure no longer reaches that far (tests/test_writing_placement.py)."""
-    from study.runner import start_fraction
     from study.tasks.path import writing_path
+    from study.tasks.writing import start_fraction
 
     s0 = start_fraction("S02") * writing_path((0.0, 0.0), 0.0).length
     old = ["subjects.n=2", f"writing.origin_offset_m=[{-s0}, 0.0, -0.002]"]

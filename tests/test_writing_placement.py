@@ -26,10 +26,10 @@ import pandas as pd
 import pytest
 
 from study.protocols.loader import load_protocol
-from study.runner import run_trial, sample_subjects, start_fraction, trials
+from study.runner import run_trial, sample_subjects, trials
 from study.subjects.params import SubjectParams
 from study.tasks.path import WRITING_PIECES
-from study.tasks.writing import APPROACH_CLEARANCE_M, WritingTask
+from study.tasks.writing import APPROACH_CLEARANCE_M, WritingTask, start_fraction
 
 ROOT = Path(__file__).resolve().parent.parent
 COHORT = ROOT / "subjects" / "default.toml"

@@ -14,9 +14,10 @@ import pandas as pd
 
 from study.logs import read_trial_log, to_recorder_frame
 from study.protocols import Protocol
-from study.runner import TrialSpec, build_task
 from study.subjects.params import SubjectParams
+from study.tasks.registry import build_task
 from study.tasks.task import Event
+from study.trial_spec import TrialSpec
 
 
 class _LoggedStart:

@@ -36,19 +36,11 @@ from typing import Any, Final, Literal, get_args, get_origin, get_type_hints
 
 from study.protocols.errors import FieldError
 from study.robots.catalog import DEFAULT_INERTIAL_SETS, INERTIAL_SETS
+from study.tasks.registry import BUILTIN, kinds
 
-Task = Literal[
-    "force-step",
-    "one-dof",
-    "writing",
-    "linear-guidance",
-    "circular-guidance",
-    "identification",
-    "stability-probe",
-    "disturbance",
-]
-"""Tasks a protocol may run (`study.tasks` has one module per task)."""
-TASKS: Final[tuple[str, ...]] = get_args(Task)
+TASKS: Final[tuple[str, ...]] = tuple(BUILTIN)
+"""The built-in tasks a protocol may run (`study.tasks` has one module per task); a protocol
+may name any registered task (`study.tasks.registry.kinds`)."""
 
 RobotName = Literal["lwr4", "smartsix", "point"]
 ControllerKind = Literal["impedance", "admittance", "trajectory"]
@@ -273,7 +265,7 @@ class ProtocolMeta:
     """The ``[protocol]`` table: what is run, for how long and how often."""
 
     name: str = param("Short name of the protocol (letters, digits, '_', '-')", pattern=NAME_PATTERN)
-    task: Task = param("The task the runner executes")
+    task: str = param("The task the runner executes (a kind of the task registry, study.tasks.registry)")
     description: str = param("Free text for the reader of the run folder", "")
     duration_s: float = param(
         "Duration of one trial [s] (at most an hour: a trial's log is held in memory while it runs)",
@@ -284,7 +276,9 @@ class ProtocolMeta:
     repetitions: int = param("Trials per condition", 1, ge=1)
 
     def check(self) -> None:
-        """No cross-field rules."""
+        """The task is a registered one (`study.tasks.registry`)."""
+        if self.task not in kinds():
+            raise FieldError("task", f"= {self.task!r} is not one of: {', '.join(kinds())}")
 
 
 @dataclass(frozen=True, kw_only=True)

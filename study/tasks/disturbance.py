@@ -42,10 +42,11 @@ from study.subjects.delay import DelayLine
 from study.subjects.params import AXES, SubjectParams
 from study.subjects.stiffness_delay import StiffnessDelayModel
 from study.tasks.metrics import work_done
+from study.tasks.registry import TaskKind, register
 from study.tasks.task import TrialTask
 
 if TYPE_CHECKING:
-    from study.runner import TrialSpec
+    from study.trial_spec import TrialSpec
 
 FloatArray = NDArray[np.float64]
 
@@ -211,3 +212,21 @@ def build(spec: TrialSpec, plant: Plant, rng: np.random.Generator) -> Disturbanc
     return DisturbanceTask(
         arm, d, float(c.damping_ns_per_m[0]), float(c.mass_kg[0]), spec.protocol.meta.duration_s
     )
+
+
+TASK = register(
+    TaskKind(
+        name="disturbance",
+        build=build,
+        description="the arm on the handle, a force pulse on the admittance at one damping (001 Section 5.4)",
+        table="disturbance",
+        spec_type=DisturbanceSpec,
+        metrics=(
+            "damping_ns_per_m", "stable", "f_max_nominal_n", "work_nominal_j", "f_max_n", "f_max_before_n",
+            "work_before_j", "max_force_n", "mean_force_n", "work_j", "peak_deviation_m_s",
+            "response_growth",
+        ),  # fmt: skip
+        events=("start", "disturbance"),
+        analysis_plan="disturbance",
+    )
+)

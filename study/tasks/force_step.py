@@ -7,12 +7,20 @@ at the protocol's duration (`study.tasks.task.TrialTask.end`).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pandas as pd
 
+from study.protocols.schema import ForceSpec
 from study.sim.sources import ConstantForce
 from study.tasks.metrics import FORCE, VEL, work_done
+from study.tasks.registry import TaskKind, register
 from study.tasks.task import FloatArray, TrialTask
+
+if TYPE_CHECKING:
+    from study.robots.plant import Plant
+    from study.trial_spec import TrialSpec
 
 
 class ForceStepTask(TrialTask):
@@ -55,3 +63,23 @@ class ForceStepTask(TrialTask):
 
 def _newton(force_n: FloatArray) -> str:
     return "(" + ", ".join(f"{float(f):g}" for f in force_n) + ") N"
+
+
+def build(spec: TrialSpec, plant: Plant, rng: np.random.Generator) -> ForceStepTask:
+    """The force step of ``[force]`` (the plant and generator are not used)."""
+    force = spec.table("force")
+    return ForceStepTask(force.newton, force.start_s)
+
+
+TASK = register(
+    TaskKind(
+        name="force-step",
+        build=build,
+        description="a constant force on the tool: the step response of the rendered impedance",
+        table="force",
+        spec_type=ForceSpec,
+        metrics=("mean_force_n", "max_force_n", "work_j", "final_speed_m_s"),
+        events=("start", "force_on"),
+        analysis_plan="force-step",
+    )
+)

@@ -31,6 +31,7 @@ at points along it, the arm relaxed and fully co-contracted): with the writing-t
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import replace
 from typing import TYPE_CHECKING, cast
@@ -47,12 +48,13 @@ from study.subjects.params import SubjectParams
 from study.subjects.path import Path, PolylinePath
 from study.subjects.subject import HandMode, Subject
 from study.subjects.visual_gain import GuidedAxis, adapted_visual_gain
-from study.tasks.metrics import path_metrics
+from study.tasks.metrics import TaskMetrics, path_metrics
 from study.tasks.path import Piece, PlanarPath
+from study.tasks.registry import TaskKind, register
 from study.tasks.task import TrialTask
 
 if TYPE_CHECKING:
-    from study.runner import TrialSpec
+    from study.trial_spec import TrialSpec
 
 FloatArray = NDArray[np.float64]
 
@@ -246,3 +248,34 @@ def build(spec: TrialSpec, plant: Plant, rng: np.random.Generator) -> GuidanceTa
         tool_mass_kg=np.asarray(spec.condition.controller.mass_kg, dtype=float),
         tool_damping_ns_per_m=np.asarray(spec.condition.controller.damping_ns_per_m, dtype=float),
     )
+
+
+_GUIDANCE_METRICS = (
+    *(f.name for f in dataclasses.fields(TaskMetrics)),
+    *(f"closest_{name}_m" for name in TABLE2_POSITIONS_M),
+    "max_fx_n", "max_fy_n", "max_speed_m_s", "visual_gain_per_s",
+)  # fmt: skip
+LINEAR = register(
+    TaskKind(
+        name="linear-guidance",
+        build=build,
+        description="a subject guides the Smart Six's handle along P1-P3-P5 or P2-P3-P4 (001 Section 5.3)",
+        table="guidance",
+        spec_type=GuidanceSpec,
+        metrics=_GUIDANCE_METRICS,
+        events=("start", "complete"),
+        analysis_plan="linear-guidance",
+    )
+)
+CIRCULAR = register(
+    TaskKind(
+        name="circular-guidance",
+        build=build,
+        description="a subject guides the Smart Six's handle around a circle about P3 (001 Section 5.3)",
+        table="guidance",
+        spec_type=GuidanceSpec,
+        metrics=_GUIDANCE_METRICS,
+        events=("start", "complete"),
+        analysis_plan="circular-guidance",
+    )
+)

@@ -42,10 +42,11 @@ from study.subjects.params import SubjectParams
 from study.subjects.subject import Subject
 from study.subjects.truth import ArmTruth, angle_difference_deg, arm_truth, principal_stiffness
 from study.tasks.identification_series import fit_series, stack_windows
+from study.tasks.registry import TaskKind, register
 from study.tasks.task import TrialTask
 
 if TYPE_CHECKING:
-    from study.runner import TrialSpec
+    from study.trial_spec import TrialSpec
 
 FloatArray = NDArray[np.float64]
 
@@ -444,3 +445,34 @@ def build(spec: TrialSpec, plant: Plant, rng: np.random.Generator) -> Identifica
         rng,
         hand=proto.subjects.hand,
     )
+
+
+TASK = register(
+    TaskKind(
+        name="identification",
+        build=build,
+        description="the robot moves the subject's hand in trapezoids; its impedance is fitted (001 5.1)",
+        table="identification",
+        spec_type=IdentificationSpec,
+        metrics=(  # the fit's columns (grip, reflex, fit_misfit: estimator "series" only), the truth
+            "sigma", "emergency_stop", "emergency_stop_t_s", "max_force_n", "mean_force_n",
+            "peak_speed_m_s", "identified_cycles", "d_xx_ns_per_m", "d_xx_rel_err", "d_xx_sd_ns_per_m",
+            "d_xx_true_ns_per_m", "d_xy_ns_per_m", "d_xy_rel_err", "d_xy_sd_ns_per_m",
+            "d_xy_true_ns_per_m", "d_yx_ns_per_m", "d_yx_rel_err", "d_yx_sd_ns_per_m",
+            "d_yx_true_ns_per_m", "d_yy_ns_per_m", "d_yy_rel_err", "d_yy_sd_ns_per_m",
+            "d_yy_true_ns_per_m", "fit_misfit", "grip_damping_ns_per_m", "grip_damping_true_ns_per_m",
+            "grip_stiffness_n_per_m", "grip_stiffness_true_n_per_m", "k_angle_deg", "k_angle_err_deg",
+            "k_angle_true_deg", "k_major_n_per_m", "k_major_rel_err", "k_major_true_n_per_m",
+            "k_minor_n_per_m", "k_minor_rel_err", "k_minor_true_n_per_m", "k_xx_n_per_m", "k_xx_rel_err",
+            "k_xx_sd_n_per_m", "k_xx_true_n_per_m", "k_xy_n_per_m", "k_xy_rel_err", "k_xy_sd_n_per_m",
+            "k_xy_true_n_per_m", "k_yx_n_per_m", "k_yx_rel_err", "k_yx_sd_n_per_m", "k_yx_true_n_per_m",
+            "k_yy_n_per_m", "k_yy_rel_err", "k_yy_sd_n_per_m", "k_yy_true_n_per_m", "m_xx_kg",
+            "m_xx_rel_err", "m_xx_sd_kg", "m_xx_true_kg", "m_yy_kg", "m_yy_rel_err", "m_yy_sd_kg",
+            "m_yy_true_kg", "reflex_delay_s", "reflex_delay_true_s", "reflex_fraction",
+            "reflex_fraction_true",
+        ),  # fmt: skip
+        events=("start", "pulse_x", "pulse_y", "emergency_stop", "complete"),
+        analysis_plan="identification",
+        controller=trajectory_controller,
+    )
+)

@@ -9,12 +9,20 @@ to rest smoothly. The metrics quantify exactly that, after the reference has sto
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pandas as pd
 
+from study.protocols.schema import OneDofSpec
 from study.subjects.spring_intent import SpringIntent
 from study.tasks.metrics import work_done
+from study.tasks.registry import TaskKind, register
 from study.tasks.task import TrialTask
+
+if TYPE_CHECKING:
+    from study.robots.plant import Plant
+    from study.trial_spec import TrialSpec
 
 
 class OneDofTask(TrialTask):
@@ -58,3 +66,25 @@ class OneDofTask(TrialTask):
             "settle_max_abs_force_n": float(np.abs(fa).max()) if len(fa) else float("nan"),
             "settle_min_velocity_m_s": float(va.min()) if len(va) else float("nan"),
         }
+
+
+def build(spec: TrialSpec, plant: Plant, rng: np.random.Generator) -> OneDofTask:
+    """The spring-intent operator of ``[one_dof]`` (the plant and generator are not used)."""
+    o = spec.table("one_dof")
+    return OneDofTask(o.displacement_m, o.motion_time_s, o.stiffness_n_per_m, o.time_law)
+
+
+TASK = register(
+    TaskKind(
+        name="one-dof",
+        build=build,
+        description="a spring-intent operator moves the ideal impedance 0.2 m along x (000 Section VI)",
+        table="one_dof",
+        spec_type=OneDofSpec,
+        metrics=(
+            "time_s", "mean_force_n", "max_force_n", "max_speed_m_s", "work_j", "final_error_m",
+            "settle_force_sign_changes", "settle_max_abs_force_n", "settle_min_velocity_m_s",
+        ),  # fmt: skip
+        analysis_plan="one-dof",
+    )
+)

@@ -40,10 +40,11 @@ from study.sim.sources import WrenchSource
 from study.subjects.arm import principal_frame
 from study.subjects.delay import DelayLine
 from study.subjects.params import SubjectParams
+from study.tasks.registry import TaskKind, register
 from study.tasks.task import TrialTask
 
 if TYPE_CHECKING:
-    from study.runner import TrialSpec
+    from study.trial_spec import TrialSpec
 
 FloatArray = NDArray[np.float64]
 
@@ -175,3 +176,20 @@ def build(spec: TrialSpec, plant: Plant, rng: np.random.Generator) -> ProbeTask:
     hand = ShakingHand(spec.subject or SubjectParams(), probe, u)
     alpha = math.nan if c.mass_scale_alpha is None else c.mass_scale_alpha
     return ProbeTask(hand, alpha, float(c.damping_ns_per_m[AXES[axis]]), axis)
+
+
+TASK = register(
+    TaskKind(
+        name="stability-probe",
+        build=build,
+        description="a co-contracting hand shakes the LWR4 impedance at one (alpha, D) cell (000 Section V)",
+        table="stability_probe",
+        spec_type=ProbeSpec,
+        metrics=(
+            "alpha", "damping_ns_per_m", "stable", "unstable_t_s", "mass_kg", "peak_vibration_index",
+            "vibration_rms_m_s", "max_force_n", "mean_force_n",
+        ),  # fmt: skip
+        events=("start",),
+        analysis_plan="stability-probe",
+    )
+)

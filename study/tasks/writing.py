@@ -25,20 +25,30 @@ the pen on the paper, traces the figure once, back to its starting point.
 
 from __future__ import annotations
 
+import dataclasses
+import zlib
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
+from study.protocols.schema import WritingSpec
 from study.sim.sources import WrenchSource
 from study.subjects.params import SubjectParams
 from study.subjects.path_table import PathTable
 from study.subjects.subject import Subject
-from study.tasks.metrics import advance_progress, path_metrics
+from study.tasks.metrics import TaskMetrics, advance_progress, path_metrics
 from study.tasks.path import Piece, PlanarPath, arc_grid
+from study.tasks.program import parse_program
+from study.tasks.registry import TaskKind, register
 from study.tasks.table import Table
 from study.tasks.task import TrialTask
+
+if TYPE_CHECKING:
+    from study.robots.plant import Plant
+    from study.trial_spec import TrialSpec
 
 FloatArray = NDArray[np.float64]
 
@@ -254,3 +264,48 @@ class WritingTask(TrialTask):
         done = self.event_time("complete")
         m = path_metrics(frame, self.samples[:, :2], self.event_time("pen_down"), done, pen)
         return {**m.as_dict(), "task_completed": float(done == done)}
+
+
+def start_fraction(subject_id: str) -> float:
+    """Where on a closed figure a subject likes to start (fixed per subject, 000 Section VII-B)."""
+    return float(np.random.default_rng(zlib.crc32(subject_id.encode())).random())
+
+
+def build(spec: TrialSpec, plant: Plant, rng: np.random.Generator) -> WritingTask:
+    """The writing task of ``[writing]`` for this trial's subject (the default subject for a
+    scripted run), its figure placed where the pen is at the start."""
+    proto = spec.protocol
+    w = spec.table("writing")
+    subject = spec.subject or SubjectParams()
+    x0, _ = plant.tool_state()
+    return WritingTask(
+        parse_program(w.path),
+        x0,
+        w.origin_offset_m,
+        start_fraction(subject.subject_id),
+        subject,
+        rng,
+        repetition=spec.repetition + (0 if spec.training else proto.subjects.training_repetitions),
+        heading_deg=w.heading_deg,
+        scale=w.scale,
+        press_force_n=w.press_force_n,
+        pen_down_tol_m=w.pen_down_tol_m,
+        completion_tol_m=w.completion_tol_m,
+        friction=w.friction,
+        law=proto.subjects.time_law,
+        hand=proto.subjects.hand,
+    )
+
+
+TASK = register(
+    TaskKind(
+        name="writing",
+        build=build,
+        description="a subject writes the figure of [writing] on a horizontal sheet (000 Section VII)",
+        table="writing",
+        spec_type=WritingSpec,
+        metrics=(*(f.name for f in dataclasses.fields(TaskMetrics)), "task_completed"),
+        events=("start", "approach", "press", "touch", "pen_down", "pen_up", "complete"),
+        analysis_plan="writing-task",
+    )
+)
