@@ -1,0 +1,256 @@
+"""The task registry (issue 14 §2): a task is one module that declares itself; the runner names none.
+
+References: the interpreter's ``sys.modules`` (no task module imports the runner), the source of
+study/runner.py (no task name, no task module), the protocol schema's tables (each declared table
+and dataclass), the protocol files, an analytic mass-damper (the toy task registered here), and
+the engine's statuses (the events a task may log beside its own).
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import math
+import subprocess
+import sys
+from pathlib import Path
+from typing import get_args
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from study.protocols import ProtocolError, load_protocol
+from study.protocols.schema import ForceSpec, tables
+from study.robots.plant import Plant
+from study.runner import build_plant_and_controller, run_trial, trials
+from study.sim.engine import Status
+from study.sim.sources import ConstantForce
+from study.tasks import registry
+from study.tasks.registry import BUILTIN, TaskKind, UnknownTaskError
+from study.tasks.task import TrialTask
+from study.trial_spec import TrialSpec
+
+ROOT = Path(__file__).resolve().parent.parent
+PROTOCOLS = sorted((ROOT / "protocols").glob("*.toml"))
+END_EVENTS = {"end", *(s for s in get_args(Status) if s != "completed")}
+"""Events `TrialTask.end` logs for any task: ``end`` and every status but ``completed``."""
+
+
+# ------------------------------------------------------------------------------- the toy task
+class ToyPush(TrialTask):
+    """The force of ``[force]`` pushes the tool; scores its speed and travel at the end."""
+
+    def __init__(self, force: ForceSpec) -> None:
+        super().__init__()
+        self.source = ConstantForce(np.asarray(force.newton, dtype=float), force.start_s)
+
+    def metrics(self, frame: pd.DataFrame) -> dict[str, float]:
+        last = frame.iloc[-1]
+        return {"toy_final_vx_m_s": float(last["vx_m_s"]), "toy_end_t_s": float(last["t_s"])}
+
+
+def build_toy(spec: TrialSpec, plant: Plant, rng: np.random.Generator) -> ToyPush:
+    return ToyPush(spec.table("force"))
+
+
+TOY = TaskKind(
+    name="toy-push",
+    build=build_toy,
+    description="a constant push on the point robot (test)",
+    table="force",
+    spec_type=ForceSpec,
+    metrics=("toy_final_vx_m_s", "toy_end_t_s"),
+)
+M_KG, D_NS_PER_M, F_N, T_S = 2.0, 20.0, 4.0, 0.3
+TOY_TOML = f"""
+[protocol]
+name = "toy"
+task = "toy-push"
+duration_s = {T_S}
+
+[robot]
+name = "point"
+
+[controller]
+mass_kg = {M_KG}
+damping_ns_per_m = {D_NS_PER_M}
+
+[force]
+newton = [{F_N}, 0.0, 0.0]
+start_s = 0.0
+"""
+
+
+def _toy_file(tmp_path: Path) -> Path:
+    path = tmp_path / "toy.toml"
+    path.write_text(TOY_TOML)
+    return path
+
+
+def test_a_task_registered_in_a_test_module_runs_through_run_trial(tmp_path: Path) -> None:
+    """The toy's protocol loads and its trial runs with no change to the runner: the end speed is
+    the mass-damper's, v(T) = F/D (1 - exp(-D T / m)) (0.951 F/D at T = 3 m/D)."""
+    with registry.registered(TOY):
+        protocol = load_protocol(_toy_file(tmp_path))
+        out = run_trial(next(trials(protocol)))
+    assert out.row["status"] == "completed", out.row["reason"]
+    expected = F_N / D_NS_PER_M * (1.0 - math.exp(-D_NS_PER_M * T_S / M_KG))
+    assert out.row["toy_final_vx_m_s"] == pytest.approx(expected, rel=0.01)
+    assert out.row["toy_end_t_s"] == pytest.approx(T_S, abs=0.005)
+    assert set(TOY.metrics) <= set(out.row)
+    assert "toy-push" not in registry.kinds()  # gone with the with block
+
+
+def test_protocol_task_is_one_of_the_registered_kinds(tmp_path: Path) -> None:
+    """Just inside: the toy's protocol loads while it is registered; just outside: the same file
+    is refused, the message naming every registered kind (and not the toy)."""
+    path = _toy_file(tmp_path)
+    with registry.registered(TOY):
+        assert load_protocol(path).meta.task == "toy-push"
+    with pytest.raises(ProtocolError) as err:
+        load_protocol(path)
+    message = str(err.value)
+    assert f"protocol.task = 'toy-push' is not one of: {', '.join(BUILTIN)}" in message
+    assert str(path) in message
+
+
+def test_a_trial_of_an_unknown_task_fails_naming_the_kinds(tmp_path: Path) -> None:
+    with registry.registered(TOY):
+        spec = next(trials(load_protocol(_toy_file(tmp_path))))
+    out = run_trial(spec)  # the toy is unregistered now
+    assert out.row["status"] == "failed"
+    assert "unknown task 'toy-push'; registered tasks: " + ", ".join(BUILTIN) in str(out.row["reason"])
+
+
+def test_a_trajectory_controller_comes_from_a_task_that_programs_one(tmp_path: Path) -> None:
+    """controller.kind = trajectory asks the task for its motion: the toy programs none (the
+    trial fails, naming identification, the task that does); identification's is its own."""
+    from study.tasks import identification
+
+    path = tmp_path / "toy.toml"
+    path.write_text(TOY_TOML.replace('name = "point"', 'name = "smartsix"').replace(
+        "[controller]", '[controller]\nkind = "trajectory"'
+    ))  # fmt: skip
+    with registry.registered(TOY):
+        out = run_trial(next(trials(load_protocol(path))))
+    assert out.row["status"] == "failed"
+    assert "task 'toy-push' programs none (tasks that do: identification)" in str(out.row["reason"])
+    assert registry.get("identification").controller is identification.trajectory_controller
+
+
+def test_a_name_belongs_to_one_module() -> None:
+    def elsewhere(spec: TrialSpec, plant: Plant, rng: np.random.Generator) -> ToyPush:
+        raise AssertionError
+
+    elsewhere.__module__ = "somewhere.else"
+    with pytest.raises(ValueError, match="'writing' is declared by study.tasks.writing"):
+        registry.register(dataclasses.replace(TOY, name="writing"))
+    with registry.registered(TOY):
+        registry.register(TOY)  # the same module again (a reload): allowed
+        with pytest.raises(ValueError, match=f"already registered by {build_toy.__module__}$"):
+            registry.register(dataclasses.replace(TOY, build=elsewhere))
+    with pytest.raises(ValueError, match="built in"):
+        registry.unregister("writing")
+    with pytest.raises(UnknownTaskError, match="registered tasks: force-step, one-dof"):
+        registry.get("juggling")
+
+
+# ------------------------------------------------------------------------ the built-in tasks
+def test_no_task_module_imports_the_runner() -> None:
+    """In a fresh interpreter, the trial spec, the registry, every task module and the log
+    metrics import without study.runner (the circle is gone)."""
+    modules = ["study.trial_spec", "study.tasks.registry", *dict.fromkeys(BUILTIN.values()),
+               "study.analysis.log_metrics"]  # fmt: skip
+    code = (
+        "import importlib, sys\n"
+        f"for m in {modules!r}:\n"
+        "    importlib.import_module(m)\n"
+        "    assert 'study.runner' not in sys.modules, m + ' imports study.runner'\n"
+        "from study.tasks import registry\n"
+        "print(len(registry.all_kinds()))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == str(len(BUILTIN))
+
+
+def test_the_runner_names_no_task() -> None:
+    """study/runner.py holds no task name as a string and imports no task module."""
+    tree = ast.parse((ROOT / "study" / "runner.py").read_text())
+    strings = {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)}
+    assert strings.isdisjoint(BUILTIN), sorted(strings & set(BUILTIN))
+    imported = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
+    imported |= {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    assert imported.isdisjoint(BUILTIN.values()), sorted(imported & set(BUILTIN.values()))
+
+
+@pytest.mark.parametrize("name", list(BUILTIN))
+def test_each_builtin_task_declares_itself_in_its_module(name: str) -> None:
+    """The declaration is in the module `BUILTIN` names, and its table is a table of the
+    protocol schema with that dataclass."""
+    kind = registry.get(name)
+    assert kind.name == name
+    assert kind.module == BUILTIN[name]
+    assert kind.table is not None
+    assert (kind.table, kind.spec_type) in {(toml, cls) for toml, _, cls in tables()}
+    assert kind.metrics and len(set(kind.metrics)) == len(kind.metrics)
+    assert "start" in kind.events or name == "one-dof"
+    assert isinstance(kind.analysis_plan, str)
+
+
+@pytest.mark.parametrize("path", PROTOCOLS, ids=lambda p: p.stem)
+def test_every_protocol_file_finds_its_task_and_table(path: Path) -> None:
+    protocol = load_protocol(path)
+    kind = registry.get(protocol.meta.task)
+    for condition in protocol.conditions:
+        assert isinstance(protocol.spec(condition, kind.table or ""), kind.spec_type or object)
+
+
+def _check_declaration(
+    path: Path, overrides: list[str], monkeypatch: pytest.MonkeyPatch, exact: bool
+) -> None:
+    """Run the first measured trial of a protocol, keeping its task (the kind's build wrapped):
+    the keys of the task's metrics and the names of its events are among those declared."""
+    from study.runner import resolve_cohort, sample_subjects
+
+    protocol = load_protocol(path, overrides)
+    subjects = sample_subjects(protocol, resolve_cohort(protocol))
+    spec = next(s for s in trials(protocol, subjects) if not s.training)
+    kind = registry.get(protocol.meta.task)
+    built: list[TrialTask] = []
+
+    def build(spec: TrialSpec, plant: Plant, rng: np.random.Generator) -> TrialTask:
+        built.append(kind.build(spec, plant, rng))
+        return built[-1]
+
+    monkeypatch.setitem(registry._REGISTERED, kind.name, dataclasses.replace(kind, build=build))
+    out = run_trial(spec)
+    assert out.row["status"] != "failed", out.row["reason"]
+    keys = set(built[0].metrics(out.frame))
+    assert keys <= set(kind.metrics), sorted(keys - set(kind.metrics))
+    if exact:
+        assert keys == set(kind.metrics), sorted(set(kind.metrics) - keys)
+    names = set(out.events["name"])
+    assert names <= set(kind.events) | END_EVENTS, sorted(names - set(kind.events) - END_EVENTS)
+
+
+def test_one_dof_writes_the_metrics_and_events_it_declares(monkeypatch: pytest.MonkeyPatch) -> None:
+    _check_declaration(ROOT / "protocols" / "one-dof.toml", [], monkeypatch, exact=True)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", PROTOCOLS, ids=lambda p: p.stem)
+def test_every_task_writes_only_the_metrics_and_events_it_declares(
+    path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    _check_declaration(path, ["subjects.n=1"], monkeypatch, exact=False)
+
+
+def test_old_imports_of_the_runner_still_work() -> None:
+    """Old imports keep working: TrialSpec and build_task re-exported by the runner."""
+    from study import runner
+
+    assert runner.TrialSpec is TrialSpec
+    assert runner.build_task is registry.build_task
+    assert callable(build_plant_and_controller)
