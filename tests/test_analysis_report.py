@@ -107,7 +107,7 @@ def test_report_statistics_are_scipys_on_the_completed_trials_and_say_what_was_l
     missing = pd.read_csv(out / "missing_subjects.csv")
     assert missing[["subject", "condition"]].values.tolist() == [["S1", "lconst"]]
     assert "| S1 | lconst | 2 | 1 unstable (vibration), 1 timeout |" in md  # reported, not dropped
-    assert "| S1 | lconst | 2 | 0 | n/a | n/a | n/a |" in md  # its per-subject row kept, no value
+    assert "| S1 | lconst | 0 of 2 | n/a | n/a | n/a |" in md  # its per-subject row kept, no value
     assert "<td>S1</td>" in page and "1 unstable (vibration), 1 timeout" in page
     assert "n = var 5, hconst 5, lconst 4 subjects" in md  # figure caption of fig_error_vs_time
     assert "n = var 9, hconst 9, lconst 8 trials" in md and "n = var 9, hconst 9, lconst 8 trials" in page

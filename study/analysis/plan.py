@@ -7,6 +7,12 @@ otherwise, explicitly, for all its metrics (``trials = "all"``) or per metric
 (``[analysis.trials_by_metric]``, e.g. ``completion = "all"``). The derived metric
 ``completion`` (1 for a completed trial, 0 for any other status; its per-subject mean is the
 completion rate) counts a stopped trial as a failure, so it is only valid over all trials.
+
+What is compared. ``metrics`` are tabulated per condition and per subject; ``comparisons`` (pairs
+of conditions, optional: a plan of a one-subject protocol describes without testing) are tested
+on each metric, the Table I layout of 000. ``sections`` name the task's figures and seed tables
+(`study.analysis.sections.SECTIONS`; default: the task kind's, `TASK_REPORTS`). The format is
+documented, key by key, in ``docs/analysis-plans.md``.
 """
 
 from __future__ import annotations
@@ -15,6 +21,8 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
+
+from study.analysis.sections import SECTIONS
 
 Test = Literal["student", "welch", "paired"]
 Unit = Literal["subject", "trial"]
@@ -27,7 +35,7 @@ COMPLETION = "completion"
 
 _KEYS = (
     "name", "description", "test", "unit", "alpha", "correction", "metrics", "comparisons", "trials",
-    "trials_by_metric",
+    "trials_by_metric", "sections",
 )  # fmt: skip
 
 
@@ -50,6 +58,8 @@ class AnalysisPlan:
     path: Path | None = None
     trials: Trials = "completed"
     trials_by_metric: tuple[tuple[str, Trials], ...] = ()
+    sections: tuple[str, ...] | None = None
+    """Named report sections (`study.analysis.sections.SECTIONS`); None: the task kind's defaults."""
 
     def trials_for(self, metric: str) -> Trials:
         """Which measured trials ``metric`` is computed over: ``completed`` or ``all``."""
@@ -91,15 +101,15 @@ def parse_plan(doc: dict[str, Any], path: Path | None = None) -> AnalysisPlan:
     metrics = a.get("metrics")
     if not isinstance(metrics, list) or not metrics or not all(isinstance(m, str) for m in metrics):
         raise PlanError(f"{where}: analysis.metrics must be a non-empty list of results.csv column names")
-    comps = a.get("comparisons")
-    if (
-        not isinstance(comps, list)
-        or not comps
-        or not all(isinstance(c, list) and len(c) == 2 and all(isinstance(x, str) for x in c) for c in comps)
+    comps = a.get("comparisons", [])
+    if not isinstance(comps, list) or not all(
+        isinstance(c, list) and len(c) == 2 and all(isinstance(x, str) for x in c) for c in comps
     ):
         raise PlanError(
-            f'{where}: analysis.comparisons must be a list of condition pairs, e.g. [["var", "hconst"]]'
+            f'{where}: analysis.comparisons must be a list of condition pairs, e.g. [["var", "hconst"]] '
+            "(or [] to describe without testing)"
         )
+    sections = _sections(a.get("sections"), where)
     trials = choice("trials", TRIALS, "completed")
     by_metric = _trials_by_metric(a.get("trials_by_metric", {}), metrics, where)
     for metric in metrics:
@@ -121,7 +131,21 @@ def parse_plan(doc: dict[str, Any], path: Path | None = None) -> AnalysisPlan:
         path=path,
         trials=trials,  # type: ignore[arg-type]
         trials_by_metric=by_metric,
+        sections=sections,
     )
+
+
+def _sections(value: object, where: str) -> tuple[str, ...] | None:
+    """Validate ``analysis.sections``: a list of `SECTIONS` names (None when the key is absent)."""
+    if value is None:
+        return None
+    allowed = ", ".join(SECTIONS)
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise PlanError(f"{where}: analysis.sections must be a list of section names; allowed: {allowed}")
+    for name in value:
+        if name not in SECTIONS:
+            raise PlanError(f"{where}: analysis.sections has {name!r}, which is not one of: {allowed}")
+    return tuple(value)
 
 
 def _trials_by_metric(table: object, metrics: list[str], where: str) -> tuple[tuple[str, Trials], ...]:

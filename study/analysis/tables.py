@@ -118,7 +118,7 @@ def ttests(results: pd.DataFrame, plan: AnalysisPlan) -> pd.DataFrame:
             left = {x: _left_out(results, x, metric, s, plan.unit, trials) for x, s in ((a, xa), (b, xb))}
             rows.append({"a": a, "b": b, "metric": metric, "unit": plan.unit, "trials": trials,
                          "left_out_a": left[a], "left_out_b": left[b], **stats})  # fmt: skip
-    table = pd.DataFrame(rows)
+    table = pd.DataFrame(rows, columns=[c for c in TTEST_COLUMNS if c not in ("p_adjusted", "h")])
     table["p_adjusted"] = adjust(table["p"].to_numpy(dtype=float), plan.correction)
     h = (table["p_adjusted"] < plan.alpha).astype("Int64")
     table["h"] = h.where(table["p_adjusted"].notna(), pd.NA)
@@ -144,17 +144,16 @@ def adjust(p: np.ndarray, method: str) -> np.ndarray:
     return out
 
 
-def table_i(ttest_table: pd.DataFrame) -> str:
-    """The layout of Table I of 000 in Markdown: one column per comparison, one row per metric,
-    each cell ``h = 1, a < b (p = 0.0062; n = 5, 4)`` (the direction shown only when h = 1; n of
-    a and b: subjects, trials or pairs, as the plan's unit; ``p < 0.0001`` below that), or ``not
-    tested`` when a group has fewer than 2 values."""
+def table_i_frame(ttest_table: pd.DataFrame, names: dict[str, str] | None = None) -> pd.DataFrame:
+    """The layout of Table I of 000: one column per comparison (``a vs b``), one row per metric
+    (its name, or ``names[metric]``), each cell ``h = 1, a < b (p = 0.0062; n = 5, 4)`` (the
+    direction shown only when h = 1; n of a and b: subjects, trials or pairs, as the plan's unit;
+    ``p < 0.0001`` below that), or ``not tested`` when a group has fewer than 2 values."""
     pairs = list(dict.fromkeys(zip(ttest_table["a"], ttest_table["b"], strict=True)))
     metrics = list(dict.fromkeys(ttest_table["metric"]))
-    head = "| | " + " | ".join(f"{a} vs {b}" for a, b in pairs) + " |"
-    lines = [head, "|---" * (len(pairs) + 1) + "|"]
+    rows = []
     for metric in metrics:
-        cells = []
+        record = {"metric": (names or {}).get(metric, metric)}
         for a, b in pairs:
             r = ttest_table[
                 (ttest_table["a"] == a) & (ttest_table["b"] == b) & (ttest_table["metric"] == metric)
@@ -162,12 +161,24 @@ def table_i(ttest_table: pd.DataFrame) -> str:
             order = f", {a} < {b}" if r["mean_a"] < r["mean_b"] else f", {b} < {a}"
             n = f"n = {int(r['n_a'])}, {int(r['n_b'])}"
             if pd.isna(r["h"]):
-                cells.append(f"not tested: fewer than 2 values ({n})")
+                cell = f"not tested: fewer than 2 values ({n})"
             else:
                 p = r["p_adjusted"]
                 p_text = "p < 0.0001" if p < 1e-4 else f"p = {p:.4f}"
-                cells.append(f"h = {int(r['h'])}{order if r['h'] else ''} ({p_text}; {n})")
-        lines.append(f"| {metric} | " + " | ".join(cells) + " |")
+                cell = f"h = {int(r['h'])}{order if r['h'] else ''} ({p_text}; {n})"
+            record[f"{a} vs {b}"] = cell
+        rows.append(record)
+    return pd.DataFrame(rows, columns=["metric", *[f"{a} vs {b}" for a, b in pairs]])
+
+
+def table_i(ttest_table: pd.DataFrame) -> str:
+    """`table_i_frame` in Markdown (metric names as in results.csv; "" for no comparison)."""
+    if ttest_table.empty:
+        return ""
+    frame = table_i_frame(ttest_table)
+    head = "| | " + " | ".join(frame.columns[1:]) + " |"
+    lines = [head, "|---" * len(frame.columns) + "|"]
+    lines += ["| " + " | ".join(str(v) for v in row) + " |" for row in frame.itertuples(index=False)]
     return "\n".join(lines) + "\n"
 
 

@@ -1,0 +1,58 @@
+"""What a report shows per task kind: the named sections (figures and seed tables) it can carry.
+
+Pure data, no plotting: `study.analysis.plan` validates ``analysis.sections`` against `SECTIONS`
+and `study.analysis.report_sections` draws them (`BUILDERS`, the same names). `TASK_REPORTS` is
+keyed by the protocol's ``task`` (`study.protocols.schema.Task`), so a task registry can point
+at its entry: the sections a task supports and the ones its report shows by default.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+SECTIONS: dict[str, str] = {
+    "error_vs_time": "length error vs execution time per subject, condition means (000 Figs. 12, 13, 15)",
+    "force": "mean force norm per trial and condition (box plot)",
+    "paths": "reference and drawn paths of every subject, one panel per condition (000 Fig. 10)",
+    "damping": "damping per axis over time, variable-damping condition (000 Fig. 14)",
+    "force_time": "force norm at the tool over time per condition (000 Fig. 16)",
+    "dci": "dynamic conditioning index over time per condition (000 Fig. 11)",
+    "one_dof_response": "force and velocity over time per damping law and mass (000 Figs. 6, 7)",
+    "step_response": "tool velocity after the force step beside the first-order response F/D (1 - e^(-t/T))",
+    "probe_grid": "stable / unstable per (alpha, D) cell of the probe grid, with the peak vibration index",
+    "region": "the stability region read from the grid: 000 Figs. 2, 3, 9 (study.stability.region_figures)",
+    "guidance_paths": "handle path per condition, every subject, beside the hand target (001 Figs. 19-27)",
+    "table7": "F_max and W per damping beside 001 Table 7 (ratios to the design's minimum damping)",
+    "fig28": "handle position over time per damping fraction, the pulse marked (001 Fig. 28)",
+    "identification": "the tables and figures of `study identify` (001 Tables 3-5, Figs. 12, 14, 15-16)",
+}
+"""Every report section a plan may name (``analysis.sections``), with what it shows."""
+
+
+@dataclass(frozen=True)
+class TaskReport:
+    """The report content of one task kind.
+
+    Attributes:
+        sections: Sections the task's runs can carry (their logs and results have what they need).
+        default: Sections shown when a plan does not name any.
+    """
+
+    sections: tuple[str, ...]
+    default: tuple[str, ...]
+
+
+_WRITING = ("error_vs_time", "force", "paths", "damping", "force_time", "dci")
+_GUIDANCE = ("force", "guidance_paths", "force_time")
+
+TASK_REPORTS: dict[str, TaskReport] = {
+    "writing": TaskReport(_WRITING, _WRITING),
+    "one-dof": TaskReport(("one_dof_response", "force_time", "force"), ("one_dof_response",)),
+    "force-step": TaskReport(("step_response", "force_time"), ("step_response",)),
+    "stability-probe": TaskReport(("probe_grid", "region", "force_time"), ("probe_grid", "region")),
+    "linear-guidance": TaskReport(_GUIDANCE, _GUIDANCE),
+    "circular-guidance": TaskReport(_GUIDANCE, _GUIDANCE),
+    "disturbance": TaskReport(("table7", "fig28", "force_time"), ("table7", "fig28")),
+    "identification": TaskReport(("identification", "force_time"), ("identification",)),
+}
+"""Per task kind (the protocol's ``task``): its sections and the default ones."""
