@@ -434,18 +434,25 @@ def _catalog(study: Path) -> Catalog:
 
 
 def _default_plan(folder: Path) -> Path:
-    """analysis/<protocol name>.toml, looked up in the working directory and the checkout."""
+    """analysis/<protocol name>.toml, else the task's default plan (`TaskKind.analysis_plan`),
+    looked up in the working directory and the checkout."""
     import tomllib
 
+    from study.tasks import registry
+
     proto = folder / "protocol.toml"
-    name = tomllib.loads(proto.read_text())["protocol"]["name"] if proto.exists() else ""
-    for root in (Path.cwd(), Path(__file__).resolve().parent.parent):
-        candidate = root / "analysis" / f"{name}.toml"
-        if name and candidate.exists():
-            return candidate
-    _fail(
-        f"no analysis plan for {folder} (looked for analysis/{name or '<protocol>'}.toml); pass --plan FILE"
-    )
+    meta = tomllib.loads(proto.read_text())["protocol"] if proto.exists() else {}
+    names = [str(meta.get("name", ""))]
+    if meta.get("task") in registry.kinds():
+        names.append(registry.get(meta["task"]).analysis_plan or "")
+    wanted = list(dict.fromkeys(n for n in names if n))
+    for name in wanted:
+        for root in (Path.cwd(), Path(__file__).resolve().parent.parent):
+            candidate = root / "analysis" / f"{name}.toml"
+            if candidate.exists():
+                return candidate
+    looked = " or ".join(f"analysis/{n}.toml" for n in wanted) or "analysis/<protocol>.toml"
+    _fail(f"no analysis plan for {folder} (looked for {looked}); pass --plan FILE")
     raise AssertionError  # unreachable
 
 

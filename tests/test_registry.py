@@ -254,3 +254,24 @@ def test_old_imports_of_the_runner_still_work() -> None:
     assert runner.TrialSpec is TrialSpec
     assert runner.build_task is registry.build_task
     assert callable(build_plant_and_controller)
+
+
+def test_report_falls_back_on_the_tasks_default_plan(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A run of a protocol with no plan of its own (name "pilot-7") gets its task's default plan
+    (writing -> analysis/writing-task.toml, a file of the checkout); a name and task with none
+    exit 2 naming both files looked for."""
+    import typer
+
+    from study.cli import _default_plan
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "protocol.toml").write_text('[protocol]\nname = "pilot-7"\ntask = "writing"\n')
+    assert _default_plan(tmp_path) == ROOT / "analysis" / "writing-task.toml"
+    with registry.registered(dataclasses.replace(TOY, analysis_plan="no-such-plan")):
+        (tmp_path / "protocol.toml").write_text('[protocol]\nname = "pilot-7"\ntask = "toy-push"\n')
+        with pytest.raises(typer.Exit) as exited:
+            _default_plan(tmp_path)
+    assert exited.value.exit_code == 2
+    assert "looked for analysis/pilot-7.toml or analysis/no-such-plan.toml" in capsys.readouterr().err
