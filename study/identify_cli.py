@@ -31,13 +31,16 @@ def identify(
         str | None, typer.Option("--subject", help="Subject of Figs. 12 and 14 (default: the first)")
     ] = None,
 ) -> None:
-    """Identify K, D, M per subject x posture x sigma from the logs alone; write 001 Tables 3-5, Figs. 12, 14.
+    """Identify K, D, M per subject x posture x sigma from the logs alone (001 Section 5.1.2).
 
-    Writes identification.csv (one row per test: K, D, M 2 x 2, their spread over the cycles,
-    principal stiffnesses, and the truth with relative errors for synthetic subjects),
-    table3_sigma<s>.md and table5_sigma<s>.md (001 layout), table4.md / table4.csv and fig15_16.png
-    (quadratic stiffness along P1-P3-P5 and P2-P3-P4, if the runs cover them) and, with both
-    paths, cohort.toml (the fitted eq.-(2) arm as a cohort file), fig12.png, fig14.png.
+    Always writes identification.csv (one row per test: K, D, M 2 x 2, their spread over the
+    cycles, principal stiffnesses and, for synthetic subjects, the truth and relative errors),
+    table3_sigma<s>.md and table5_sigma<s>.md (001 layout), fig12.png (stiffness ellipses of one
+    subject) and fig14.png (predicted vs measured force of one test). With runs at P1, P3, P5
+    or at P2, P3, P4 (one run per posture): table4.md, table4.csv (the quadratics along the
+    covered paths) and fig15_16.png; with both paths also cohort.toml (the fitted eq.-(2) arm as
+    a cohort file). Without such a path Table 4 is skipped with a console line saying which
+    postures the runs cover. 001 Fig. 17 (the circle) is not drawn.
     """
     try:
         results = idf.identify_folder(folder, estimator)
@@ -54,13 +57,15 @@ def identify(
             path.write_text(idf.seed_table(results, what, sigma) + "\n", encoding="utf-8")
             written.append(path)
     fits = idf.quadratic_fits(results)
-    (dest / "table4.md").write_text(idf.table4_markdown(fits), encoding="utf-8")
-    written.append(dest / "table4.md")
-    if not fits.empty:
+    if fits.empty:
+        typer.echo(idf.table4_skipped(results))
+    else:
         from study.analysis.identify_figures import figure_paths
 
+        (dest / "table4.md").write_text(idf.table4_markdown(fits), encoding="utf-8")
         fits.to_csv(dest / "table4.csv", index=False)
-        written += [dest / "table4.csv", figure_paths(results, fits, dest / "fig15_16.png")]
+        written += [dest / "table4.md", dest / "table4.csv"]
+        written.append(figure_paths(results, fits, dest / "fig15_16.png"))
         if set(fits["path"]) == set(idf.PATHS):
             (dest / "cohort.toml").write_text(idf.fitted_cohort(results, fits), encoding="utf-8")
             written.append(dest / "cohort.toml")

@@ -56,6 +56,66 @@ def test_truth_is_the_local_stiffness_and_damping_of_the_arm_force(sigma: float)
     assert np.trace(truth.K) - np.trace(base.K) > 0.0 if sigma > 0 else np.trace(truth.K) == np.trace(base.K)
 
 
+ALONG_X = SubjectParams(shoulder_dx_m=0.45, shoulder_dy_m=0.0, shoulder_dz_m=0.0)
+"""A subject whose shoulder lies in front of the hand along +x, in its plane: par = x, lat = y."""
+
+
+def _k_par(p: SubjectParams, xi_m: float) -> float:
+    """001 eq. (2)'s quadratic along par, written out here (clipped to the subject's range)."""
+    x = min(max(xi_m, -p.stiffness_range_m), p.stiffness_range_m)
+    return p.k_par_b1_n_per_m3 * x * x + p.k_par_b2_n_per_m2 * x + p.k_par_b3_n_per_m
+
+
+@pytest.mark.parametrize("dx_m", [-0.10, -0.15, -0.16, 0.149, 0.151])
+def test_truth_seated_for_another_posture_follows_the_quadratic(dx_m: float) -> None:
+    # reference: b1 xi^2 + b2 xi + b3 of the subject's parameters at xi = the hand's offset from the
+    # seat along x (par), the edge value beyond the range (0.15 m: just inside and just outside)
+    seat = HAND_M
+    hand = HAND_M + np.array([dx_m, 0.0, 0.0])
+    truth = arm_truth(ALONG_X, hand, 0.0, reference_m=seat)
+    assert truth.K[0, 0] == pytest.approx(_k_par(ALONG_X, dx_m), rel=1e-9)
+    assert truth.K[1, 1] == pytest.approx(ALONG_X.k_lat_b3_n_per_m, rel=1e-9)  # xi_lat = 0
+    assert truth.K[0, 1] == pytest.approx(0.0, abs=1e-9)
+    # seated for the posture itself (the default), the same hand has the stiffness at xi = 0
+    assert arm_truth(ALONG_X, hand, 0.0).K[0, 0] == pytest.approx(ALONG_X.k_par_b3_n_per_m)
+
+
+def test_truth_seated_elsewhere_is_the_local_stiffness_of_the_arm_force() -> None:
+    # reference: central differences of the arm's force with the subject seated at HAND_M and
+    # the hand held 0.1 m to the side (the shoulder fixed: the ellipse turns toward it)
+    from study.subjects.arm import principal_frame
+
+    hand = HAND_M + np.array([0.0, 0.10, 0.0])
+    shoulder = HAND_M + SUBJECT.shoulder_offset_m
+
+    def force(x: np.ndarray) -> np.ndarray:
+        K, _, _ = SUBJECT.arm().matrices(x, shoulder, principal_frame(HAND_M, shoulder), HAND_M, 0.0)
+        return K @ (hand - x)
+
+    truth = arm_truth(SUBJECT, hand, 0.0, reference_m=HAND_M)
+    h = 1e-6
+    K_fd = np.column_stack(
+        [-(force(hand + h * e) - force(hand - h * e))[:2] / (2 * h) for e in np.eye(3)[:2]]
+    )
+    np.testing.assert_allclose(truth.K, K_fd, rtol=1e-6, atol=1e-6)
+    assert not np.allclose(truth.K, arm_truth(SUBJECT, HAND_M, 0.0).K, rtol=0.05)
+
+
+def test_the_smartsix_task_seats_the_subject_for_p3() -> None:
+    # reference: 001 Section 5.1.1 (one chair position for the five postures of Table 2): at P1
+    # the subject seated for P3 has the quadratic's stiffness 0.15 m away from the shoulder
+    p1, p3 = np.array([0.80, 0.10, 1.06]), np.array([0.95, 0.10, 1.06])
+    np.testing.assert_allclose(ident.seat("smartsix", p1), p3)
+    np.testing.assert_allclose(ident.seat("lwr4", p1), p1)  # no seat known: the start posture
+    task = ident.IdentificationTask(
+        IdentificationSpec(), ALONG_X, 0.0, p1, np.random.default_rng(0), seat_m=ident.seat("smartsix", p1)
+    )
+    task.reset(p1, DT_S)
+    np.testing.assert_allclose(task.subject.p_ref, p3)
+    np.testing.assert_allclose(task.subject.shoulder, p3 + ALONG_X.shoulder_offset_m)
+    assert task.truth().K[0, 0] == pytest.approx(_k_par(ALONG_X, -0.15), rel=1e-9)
+
+
 def test_truth_refuses_a_sigma_outside_0_1() -> None:
     arm_truth(SUBJECT, HAND_M, 1.0)  # just inside
     with pytest.raises(ValueError, match="sigma"):
@@ -241,10 +301,17 @@ def test_identify_names_a_folder_without_runs(tmp_path) -> None:  # type: ignore
     assert not (tmp_path / "identification").exists()
 
 
-def test_identify_from_logs_recovers_a_noise_free_subject(tmp_path) -> None:  # type: ignore[no-untyped-def]
+P1_Q0_DEG = "9.065,13.82,-6.598,-8.034,-52.855,11.309"
+"""P1 of 001 Table 2 (protocols/identification.toml)."""
+
+
+@pytest.mark.parametrize("posture", ["P3", pytest.param("P1", marks=pytest.mark.slow)])  # P1: another run
+def test_identify_from_logs_recovers_a_noise_free_subject(tmp_path, posture: str) -> None:  # type: ignore[no-untyped-def]
     # reference: the subject's truth from its parameters (subjects.csv), on a subject without
     # motor noise or tremor, shoulder in the plane of the pulses (the default cohort's first
-    # subject otherwise; 0.25 m above, the hand's z motion on its grip shifts D by 6-11 %), one cycle
+    # subject otherwise; 0.25 m above, the hand's z motion on its grip shifts D by 6-11 %), one cycle;
+    # at P1 the subject is seated for P3 (001: one chair position), so its arm is the quadratic's
+    # 0.15 m from the seat, not the P3 arm
     import re
     from pathlib import Path
 
@@ -263,13 +330,22 @@ def test_identify_from_logs_recovers_a_noise_free_subject(tmp_path) -> None:  # 
     proto = str(root / "protocols" / "identification.toml")
     args = ["run", proto, "--out", str(run), "--cohort", str(cohort), "--set", "identification.cycles=1",
             "--set", "subjects.n=1", "--set", "protocol.duration_s=4"]  # fmt: skip
+    if posture == "P1":
+        args += ["--set", f"robot.q0_deg={P1_Q0_DEG}"]
     assert CliRunner().invoke(app, args).exit_code == 0
     res = CliRunner().invoke(app, ["identify", str(run), "--out", str(tmp_path / "id")])
     assert res.exit_code == 0, res.output
     r = pd.read_csv(tmp_path / "id" / "identification.csv")
-    assert list(r["posture"]) == ["P3", "P3"] and list(r["sigma"]) == [0.0, 1.0]
+    assert list(r["posture"]) == [posture, posture] and list(r["sigma"]) == [0.0, 1.0]
+    if posture == "P1":  # seated for P3: k_par at xi = -0.15 m (the quadratic written out)
+        (subject,) = pd.read_csv(run / "subjects.csv", index_col=0).to_dict("records")
+        p = SubjectParams(**{k: float(v) for k, v in subject.items() if k in SubjectParams.numeric_fields()})
+        assert r["k_major_true_n_per_m"].iloc[0] > 1.5 * arm_truth(p, HAND_M, 0.0).K[0, 0]
     for col in ("k_major", "k_minor"):
         assert r[f"{col}_rel_err"].abs().max() < 0.05
     assert r[["d_xx_rel_err", "d_yy_rel_err", "m_xx_rel_err"]].abs().max().max() < 0.05
-    assert (tmp_path / "id" / "table3_sigma0.md").read_text().count("| P3 |") == 1
+    assert (tmp_path / "id" / "table3_sigma0.md").read_text().count(f"| {posture} |") == 1
+    # one posture: no Table 4, and the console says why (no file that only says so)
+    assert "table4: skipped" in res.output and f"these runs cover {posture})" in res.output
+    assert not (tmp_path / "id" / "table4.md").exists()
     assert (tmp_path / "id" / "fig12.png").stat().st_size > 0 and (tmp_path / "id" / "fig14.png").exists()

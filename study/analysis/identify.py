@@ -163,7 +163,9 @@ def identify_trial(
     row.update(est)
     subject = str(row["subject"])
     if subject in subjects:
-        row.update(ident.truth_metrics(arm_truth(subjects[subject], test.x0_m, test.spec.sigma), est))
+        seat_m = ident.seat(proto.robot.name, test.x0_m)  # where the task seated the subject
+        truth = arm_truth(subjects[subject], test.x0_m, test.spec.sigma, reference_m=seat_m)
+        row.update(ident.truth_metrics(truth, est))
     return row
 
 
@@ -230,6 +232,16 @@ def quadratic_fits(results: pd.DataFrame) -> pd.DataFrame:
             rows.append({"force": force, "path": path, "b1_n_per_m3": b1, "b2_n_per_m2": b2,
                          "b3_n_per_m": b3, "a_n_per_m": a, "subjects": n})  # fmt: skip
     return pd.DataFrame(rows)
+
+
+def table4_skipped(results: pd.DataFrame) -> str:
+    """The console line that says why Table 4 is not written: the postures the sigma-0 tests cover."""
+    s0 = results[np.isclose(results["sigma"].astype(float), 0.0)]
+    have = sorted(set(s0["posture"]), key=_posture_key)
+    return (
+        "table4: skipped (the quadratics of 001 Table 4 need sigma-0 runs at P1, P3, P5 or at "
+        f"P2, P3, P4; these runs cover {', '.join(have) if have else 'no sigma-0 test'})"
+    )
 
 
 def table4_markdown(fits: pd.DataFrame) -> str:

@@ -35,44 +35,85 @@ def _ellipse(K: np.ndarray, scale_m_per_n_per_m: float) -> np.ndarray:
     return V @ (np.maximum(w, 0.0)[:, None] * scale_m_per_n_per_m * np.vstack([np.cos(t), np.sin(t)]))
 
 
+FIG12_LIMITS_M = ((0.70, 1.20), (-0.09, 0.29))
+"""Axes of Fig. 12 when every posture is one of 001 Table 2 (all five fit, whichever are drawn) [m]."""
+FIG12_SEMI_AXIS_M = 0.04
+"""Length the largest principal stiffness of the figure is drawn with [m] (the postures are 0.1 m apart)."""
+
+
+def _scale_bar_n_per_m(kmax_n_per_m: float) -> float:
+    """A round stiffness (1, 2 or 5 x 10^k N/m) near half the largest, for the scale bar."""
+    target = max(kmax_n_per_m, 1.0) / 2.0
+    exp = 10.0 ** math.floor(math.log10(target))
+    return max(m * exp for m in (1.0, 2.0, 5.0) if m * exp <= target)
+
+
 def figure12(results: pd.DataFrame, subject: str, sigma: float, path: Path) -> Path:
-    """Stiffness ellipses of one subject at each posture (001 Fig. 12), centred on the handle
-    position; dashed: the subject's true arm when the results carry it."""
+    """Stiffness ellipses of one subject at each posture (001 Fig. 12): the symmetric part of the
+    identified K, semi-axes proportional to its eigenvalues along its eigenvectors, centred on the
+    handle's position; dashed: the subject's true arm when the results carry it. Each posture is
+    labelled above its ellipse, its principal stiffnesses, major-axis angle and pulse count below;
+    a scale bar gives the N/m per metre of the drawing."""
     rows = results[(results["subject"] == subject) & np.isclose(results["sigma"].astype(float), sigma)]
     if rows.empty:
         raise ValueError(f"no test of subject {subject} at sigma {sigma:g}")
     kmax = max(principal_stiffness(_stiffness(r))[0] for _, r in rows.iterrows())
-    scale = 0.04 / max(kmax, 1.0)  # the largest semi-axis drawn 4 cm long
-    fig, ax = plt.subplots(figsize=(6.0, 5.0))
-    has_truth = "k_xx_true_n_per_m" in rows
-    for _, r in rows.iterrows():
-        c = np.array([r["x0_m"], r["y0_m"]])
+    scale = FIG12_SEMI_AXIS_M / max(kmax, 1.0)  # [m per N/m]
+    fig, ax = plt.subplots(figsize=(7.5, 6.5))
+    has_truth = "k_xx_true_n_per_m" in rows and bool(np.isfinite(rows["k_xx_true_n_per_m"]).any())
+    for i, (_, r) in enumerate(rows.iterrows()):
+        c = np.array([float(r["x0_m"]), float(r["y0_m"])])
         e = _ellipse(_stiffness(r), scale)
-        ax.plot(c[0] + e[0], c[1] + e[1], "C0-", lw=1.5)
+        ax.plot(c[0] + e[0], c[1] + e[1], "C0-", lw=1.6, label="identified" if i == 0 else None)
+        top, bottom = float(e[1].max()), float(e[1].min())
         if has_truth and np.isfinite(r["k_xx_true_n_per_m"]):
             et = _ellipse(_stiffness(r, "_true"), scale)
-            ax.plot(c[0] + et[0], c[1] + et[1], "k--", lw=1.0)
-        k1, k2, _ = principal_stiffness(_stiffness(r))
+            ax.plot(c[0] + et[0], c[1] + et[1], "k--", lw=1.0, label="true arm" if i == 0 else None)
+            top, bottom = max(top, float(et[1].max())), min(bottom, float(et[1].min()))
+        ax.plot(*c, "k+", ms=6, label="handle position" if i == 0 else None)
+        k1, k2, ang = principal_stiffness(_stiffness(r))
+        ax.annotate(str(r["posture"]), (float(c[0]), float(c[1]) + top + 0.006), ha="center",
+                    va="bottom", fontsize=9, fontweight="bold")  # fmt: skip
         ax.annotate(
-            f"{r['posture']}\n{k1:.0f} / {k2:.0f} N/m",
-            (float(c[0]), float(c[1])),
-            fontsize=8,
+            f"{k1:.0f} / {k2:.0f} N/m, {ang:.0f}\u00b0\n{int(r['pulses'])} pulses",
+            (float(c[0]), float(c[1]) + bottom - 0.006),
             ha="center",
-            va="center",
+            va="top",
+            fontsize=7.5,
         )
-    ax.set_xlabel("x [m] (robot frame)")
-    ax.set_ylabel("y [m] (robot frame)")
+    xy = rows[["x0_m", "y0_m"]].to_numpy(dtype=float)
+    table2 = all(str(p) in ("P1", "P2", "P3", "P4", "P5") for p in rows["posture"])
+    if table2:
+        (x_lo, x_hi), (y_lo, y_hi) = FIG12_LIMITS_M
+    else:
+        pad = 2.5 * FIG12_SEMI_AXIS_M
+        x_lo, x_hi = float(xy[:, 0].min()) - pad, float(xy[:, 0].max()) + pad
+        y_lo, y_hi = float(xy[:, 1].min()) - pad, float(xy[:, 1].max()) + pad
+    ax.set_xlim(x_lo, x_hi)
+    ax.set_ylim(y_lo, y_hi)
+    bar = _scale_bar_n_per_m(kmax)
+    bx, by = x_lo + 0.02 * (x_hi - x_lo), y_lo + 0.05 * (y_hi - y_lo)
+    ax.plot([bx, bx + bar * scale], [by, by], "k-", lw=2.5)
+    ax.annotate(f"{bar:g} N/m", (bx + 0.5 * bar * scale, by + 0.006), ha="center", va="bottom", fontsize=8)
+    ax.set_xlabel("x, robot base frame [m]")
+    ax.set_ylabel("y, robot base frame [m]")
     ax.set_aspect("equal")
     ax.grid(True, alpha=0.3)
-    n = int(rows["pulses"].sum())
-    truth = "; dashed: the subject's true arm" if has_truth else ""
-    ax.set_title(
-        f"Stiffness ellipses, subject {subject}, sigma {sigma:g} (001 Fig. 12)\n"
-        f"semi-axes = principal stiffnesses ({1e3 * scale * 100:.2f} mm per 100 N/m)\n"
-        f"n = {len(rows)} tests, {n} pulses{truth}",
-        fontsize=9,
+    ax.legend(fontsize=8, loc="upper right")
+    ax.set_title(f"Stiffness ellipses, subject {subject}, \u03c3 = {sigma:g} (001 Fig. 12)", fontsize=10)
+    estimator = str(rows["estimator"].iloc[0]) if "estimator" in rows else "?"
+    fig.text(
+        0.5,
+        0.01,
+        f"Symmetric part of K ({estimator} estimator); semi-axes = principal stiffnesses, drawn "
+        f"{1e3 * scale * 100:.1f} mm per 100 N/m, along the eigenvectors; angle of the major axis from x."
+        f"\nn = {len(rows)} tests, {int(rows['pulses'].sum())} pulses (x and y trapezoids)"
+        + ("; dashed: the subject's true arm (its model's parameters)" if has_truth else ""),
+        ha="center",
+        va="bottom",
+        fontsize=8,
     )
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.06, 1.0, 1.0))
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path

@@ -4,10 +4,12 @@ For a subject, a posture (the hand at rest at ``hand_m``) and a co-contraction l
 local impedance of 001 eq. (1) in the horizontal x-y plane of the pulses, computed from the
 subject's parameters alone (never from simulated data):
 
-* K: the x-y block of K_h = R diag(k) R^T (`study.subjects.arm.ArmImpedance.matrices`) with the
-  hand at its reference posture (xi = 0), k = b3 + a sigma per principal axis. This is the local
-  stiffness dF/dx at rest: the derivative of R(x) diag(k(xi(x))) R(x)^T (x_ref - x) at x = x_ref
-  is -K (the terms in dR/dx and dk/dxi multiply x_ref - x = 0).
+* K: the x-y block of K_h = R diag(k) R^T (`study.subjects.arm.ArmImpedance.matrices`), R toward
+  the shoulder from the hand, k = b1 xi^2 + b2 xi + b3 + a sigma per principal axis with xi the
+  hand's offset from the posture the quadratics are centred on (the seat's reference; 0 when the
+  subject is seated for the posture itself). This is the local stiffness dF/dx at rest: the
+  derivative of R(x) diag(k(xi(x))) R(x)^T (x_t - x) at x = x_t is -K (the terms in dR/dx and
+  dk/dxi multiply x_t - x = 0).
 * D: the x-y block of R diag(delta sqrt(k)) R^T.
 * M: the hand mass, isotropic.
 
@@ -54,7 +56,11 @@ class ArmTruth:
 
 
 def arm_truth(
-    params: SubjectParams, hand_m: FloatArray, sigma: float, shoulder_m: FloatArray | None = None
+    params: SubjectParams,
+    hand_m: FloatArray,
+    sigma: float,
+    shoulder_m: FloatArray | None = None,
+    reference_m: FloatArray | None = None,
 ) -> ArmTruth:
     """The subject's arm at rest with the hand at ``hand_m`` (3,) [m] and co-contraction sigma.
 
@@ -62,15 +68,18 @@ def arm_truth(
         params: The subject.
         hand_m: Hand (= handle) position at rest, base frame [m].
         sigma: Co-contraction level in [0, 1].
-        shoulder_m: Shoulder position [m]; default: the hand plus the parameters' shoulder offset
-            (as `study.subjects.subject.Subject.reset` places it).
+        shoulder_m: Shoulder position [m]; default: the reference posture plus the parameters'
+            shoulder offset (as `study.subjects.subject.Subject.reset` places it).
+        reference_m: The posture the subject's quadratics k(xi) are centred on, xi = R_ref^T
+            (hand - reference) (001 eq. (2); the seat of `study.tasks.identification.seat`);
+            default: the hand itself (xi = 0, k = b3 + a sigma).
     """
     if not 0.0 <= sigma <= 1.0:
         raise ValueError(f"sigma must lie in [0, 1], got {sigma}")
     hand = np.asarray(hand_m, dtype=float)
-    shoulder = hand + params.shoulder_offset_m if shoulder_m is None else np.asarray(shoulder_m, dtype=float)
-    R = principal_frame(hand, shoulder)
-    K, D, _ = params.arm().matrices(hand, shoulder, R, hand, sigma)
+    ref = hand if reference_m is None else np.asarray(reference_m, dtype=float)
+    shoulder = ref + params.shoulder_offset_m if shoulder_m is None else np.asarray(shoulder_m, dtype=float)
+    K, D, _ = params.arm().matrices(hand, shoulder, principal_frame(ref, shoulder), ref, sigma)
     return ArmTruth(
         K=K[:2, :2].copy(),
         D=D[:2, :2].copy(),

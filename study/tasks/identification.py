@@ -60,6 +60,10 @@ BASELINE_S = 0.03
 """Window before the onset whose mean force is subtracted [s] (001 Section 5.1.2)."""
 STOP_HOLD_S = 0.5
 """How long the trial goes on after an emergency stop (the log shows the robot at rest) [s]."""
+SEAT_ROBOTS = {"smartsix": (0.95, 0.10, 1.06)}
+"""Where the subject is seated, per robot: the hand position the chair is placed for [m]. 001
+Section 5.1.1 keeps the chair at the same position for the five postures of its Table 2, so the
+subject sits for P3 (the centre) and reaches P1, P2, P4, P5 from there."""
 AXES = ("x", "y")
 
 
@@ -125,6 +129,15 @@ def trajectory_controller(spec: TrialSpec, model: ControlModel, dt: float) -> Tr
     """The robot of an identification trial: the perturbation script with the speed limit."""
     p = spec.table("identification")
     return TrajectoryController(model, PerturbationScript(p), dt, speed_limit_m_s=p.speed_limit_m_s)
+
+
+def seat(robot: str, x0_m: FloatArray) -> FloatArray:
+    """The posture the subject is seated for (`SEAT_ROBOTS`; the start ``x0_m`` for other robots):
+    the shoulder is that posture plus the subject's shoulder offset and the stiffness quadratics
+    of 001 eq. (2) are centred on it, so the arm differs between the postures of 001 Table 2."""
+    if robot in SEAT_ROBOTS:
+        return np.array(SEAT_ROBOTS[robot], dtype=float)
+    return np.asarray(x0_m, dtype=float).copy()
 
 
 # ----------------------------------------------------------------------------------- estimator
@@ -353,6 +366,7 @@ class IdentificationTask(TrialTask):
         x0: Handle position at the start [m], (3,).
         rng: The trial's generator.
         hand: Hand model of the subject ("grip" or "payload").
+        seat_m: The posture the subject is seated for (`seat`); default: x0.
     """
 
     has_goal = True  # run the whole perturbation script (a trial out of time is a timeout)
@@ -365,11 +379,14 @@ class IdentificationTask(TrialTask):
         x0: FloatArray,
         rng: np.random.Generator,
         hand: str = "grip",
+        seat_m: FloatArray | None = None,
     ) -> None:
         super().__init__()
         self.p = p
         self.sigma = sigma
         self.onsets = pulse_onsets(p)
+        self.x0 = np.asarray(x0, dtype=float).copy()
+        self.seat_m = self.x0.copy() if seat_m is None else np.asarray(seat_m, dtype=float).copy()
         holding = replace(params, visual_gain_per_s=0.0)
         self.subject = Subject(
             holding,
@@ -377,6 +394,7 @@ class IdentificationTask(TrialTask):
             rng,
             sigma_schedule=lambda t: sigma,
             hand=hand,  # type: ignore[arg-type]
+            shoulder_m=self.seat_m + params.shoulder_offset_m,
         )
         self.source = self.subject
         self._next = 0
@@ -385,6 +403,9 @@ class IdentificationTask(TrialTask):
 
     def reset(self, x0: FloatArray, dt_s: float) -> None:
         super().reset(x0, dt_s)
+        # the quadratics centred on the seat, not on the start (Subject.reset centres them on x0)
+        self.subject.p_ref = self.seat_m.copy()
+        self.subject.R_ref = self.subject.arm_frame(self.seat_m)
         self._next = 0
         self._stop_t = math.nan
         self.event(0.0, "start", f"subject {self.subject.params.subject_id}, sigma {self.sigma:g}")
@@ -404,9 +425,10 @@ class IdentificationTask(TrialTask):
         return False
 
     def truth(self) -> ArmTruth:
-        """The subject's arm at the start posture and sigma (`study.subjects.truth.arm_truth`)."""
+        """The subject's arm at the start posture and sigma, seated for `seat_m`
+        (`study.subjects.truth.arm_truth`)."""
         sub = self.subject
-        return arm_truth(sub.params, sub.p_ref, self.sigma, sub.shoulder)
+        return arm_truth(sub.params, self.x0, self.sigma, sub.shoulder, sub.p_ref)
 
     def metrics(self, frame: pd.DataFrame) -> dict[str, float]:
         """Identified impedance (`estimate`), the subject's true arm and the errors (`truth_metrics`),
@@ -444,6 +466,7 @@ def build(spec: TrialSpec, plant: Plant, rng: np.random.Generator) -> Identifica
         x0,
         rng,
         hand=proto.subjects.hand,
+        seat_m=seat(proto.robot.name, x0),
     )
 
 
