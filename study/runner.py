@@ -361,7 +361,8 @@ def _run_and_save(args: tuple[TrialSpec, str, bool]) -> dict[str, object]:
     try:
         out = run_trial(spec, log_path=writing)
         writing = _trial_file(base, ".csv")
-        _atomic_write_text(writing, out.frame.to_csv(index=False, float_format="%.9g"))
+        if spec.protocol.logging.csv:  # the MCAP holds the series; this is an optional export of it
+            _atomic_write_text(writing, out.frame.to_csv(index=False, float_format="%.9g"))
         writing = _trial_file(base, ".events.csv")
         _atomic_write_text(writing, out.events.to_csv(index=False, float_format="%.9g"))
         mcap = _trial_file(base, ".mcap")
@@ -450,7 +451,11 @@ def _open_log(spec: TrialSpec, plant: Plant, law: str, path: Path) -> Any:
         extra={"repetition": str(spec.repetition), "training": str(spec.training).lower()},
     )
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    return TrialLogWriter(tmp, meta, plant.desc.joint_names, law=law, subject=True, reference=True)
+    lg = spec.protocol.logging  # [logging]: the slow topics' rate, message indexes (docs/log-format.md)
+    return TrialLogWriter(
+        tmp, meta, plant.desc.joint_names, law=law, subject=True, reference=True,
+        slow_decimation=lg.slow_decimation, message_indexes=lg.message_indexes,
+    )  # fmt: skip
 
 
 def _atomic_write_text(path: Path, text: str) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -45,3 +46,36 @@ def test_metrics_from_logs_equal_the_runners(tmp_path: Path, file: str, override
     if proto.meta.task == "writing":
         assert undrawn == len(table)
         assert table["undrawn_m"].between(0.0, table["reference_length_m"]).all()
+
+
+def test_the_lean_default_log_gives_exactly_the_metrics_of_the_full_rate_log(tmp_path: Path) -> None:
+    """Reference: the same trial logged with every topic at 1 kHz (``logging.slow_decimation = 1``,
+    the log before issue 13), and the runner's metrics of its in-memory series."""
+    from study.logs import read_trial_log
+    from study.runner import run_trial, trials
+    from study.tasks.metrics import TaskMetrics
+
+    short = [
+        "subjects.n=1",
+        "subjects.training_repetitions=0",
+        "protocol.repetitions=1",
+        "protocol.duration_s=7",
+    ]
+    scores = {}
+    for name, extra in (("lean", []), ("full", ["logging.slow_decimation=1"])):
+        proto = load_protocol(ROOT / "protocols" / "writing-task.toml", [*short, *extra])
+        subjects = sample_subjects(proto, resolve_cohort(proto))
+        out = run_trial(next(trials(proto, subjects)), log_path=tmp_path / f"{name}.mcap")
+        log = read_trial_log(tmp_path / f"{name}.mcap")
+        assert log.metadata is not None and log.metadata.slow_decimation == (10 if name == "lean" else 1)
+        assert len(log["/tool/pose"]) == len(out.frame)
+        scores[name] = metrics_from_log(tmp_path / f"{name}.mcap", proto, subjects)
+        scores[f"{name}-runner"] = {k: float(out.row[k]) for k in TaskMetrics.__dataclass_fields__}  # type: ignore[arg-type]
+    assert len(read_trial_log(tmp_path / "lean.mcap")["/joint_states"]) == -(-len(out.frame) // 10)
+    np.testing.assert_equal(scores["full-runner"], scores["lean-runner"])  # the same trial (nan == nan)
+    assert scores["lean"]["path_length_m"] > 0.05  # the pen drew
+    for name in TaskMetrics.__dataclass_fields__:
+        lean, full, runner = scores["lean"][name], scores["full"][name], scores["lean-runner"][name]
+        assert lean == full or (math.isnan(lean) and math.isnan(full)), name
+        # the log's stamps are whole nanoseconds: the work's dt (their median step) differs in the 13th digit
+        assert lean == pytest.approx(runner, rel=1e-11, abs=1e-15) or math.isnan(runner), name

@@ -42,7 +42,8 @@ def test_force_step_run_writes_results_and_time_series(tmp_path: Path) -> None:
     out = tmp_path / "run"
     args = ["run", str(FORCE_STEP), "--out", str(out), "--set", "robot.rigid=true",
             "--set", "force.newton=0,4,0", "--set", "controller.damping_ns_per_m=40",
-            "--set", "duration_s=0.6", "--set", "controller.null_space=none"]  # fmt: skip
+            "--set", "duration_s=0.6", "--set", "controller.null_space=none",
+            "--set", "logging.csv=true"]  # fmt: skip
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
     table = pd.read_csv(out / "results.csv")
@@ -96,7 +97,8 @@ def test_force_step_on_the_smart_six_with_admittance(tmp_path: Path) -> None:
             "--set", f"robot.q0_deg={q0}", "--set", "controller.kind=admittance",
             "--set", "controller.mass_kg=10", "--set", "controller.damping_ns_per_m=50",
             "--set", "controller.null_space=none", "--set", "controller.force_source=sensor",
-            "--set", "force.newton=0,5,0", "--set", "duration_s=1.2"]  # fmt: skip
+            "--set", "force.newton=0,5,0", "--set", "duration_s=1.2",
+            "--set", "logging.csv=true"]  # fmt: skip
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
     table = pd.read_csv(out / "results.csv")
@@ -121,6 +123,8 @@ def test_run_writes_mcap_logs_that_read_back_and_replay(tmp_path: Path) -> None:
         "duration_s=0.4",
         "--set",
         "force.start_s=0.1",
+        "--set",
+        "logging.csv=true",
     ]
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
@@ -131,7 +135,8 @@ def test_run_writes_mcap_logs_that_read_back_and_replay(tmp_path: Path) -> None:
     again = to_recorder_frame(log)
     assert len(again) == len(series)
     np.testing.assert_allclose(again["vx_m_s"], series["vx_m_s"], rtol=1e-6, atol=1e-9)
-    np.testing.assert_allclose(again["fx_hat_n"], series["fx_hat_n"], rtol=1e-6, atol=1e-9)
+    # the estimate is a slow topic (one step in logging.slow_decimation = 10), held in between
+    np.testing.assert_allclose(again["fx_hat_n"][::10], series["fx_hat_n"][::10], rtol=1e-6, atol=1e-9)
     rrd = tmp_path / "trial.rrd"
     result = runner.invoke(app, ["replay", str(out / "trials" / f"{tid}.mcap"), "--save", str(rrd)])
     assert result.exit_code == 0, result.output

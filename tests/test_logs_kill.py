@@ -72,18 +72,19 @@ def test_killed_writer_leaves_a_readable_prefix(tmp_path: Path) -> None:
                     steps.append(decode[record.channel_id](record.data))  # type: ignore[misc]
         except McapError:
             pass
-    assert len(steps) > 100
-    for k, msg in enumerate(steps):
-        assert msg.position == [float(k)] * 7
+    assert len(steps) > 10
+    for k, msg in enumerate(steps):  # a slow topic: one step in 10 (the writer's default)
+        assert msg.position == [float(10 * k)] * 7
 
     log = read_trial_log(path)
     assert not log.complete and log.end == {} and log.truncation
     assert log.metadata is not None and log.metadata.trial_id == "killed"
-    n = len(log["/joint_states"])
-    assert n == len(steps)
+    n = len(log["/tool/pose"])
+    assert len(log["/joint_states"]) == len(steps) == -(-n // 10)
+    slow = log.metadata.slow_topics.split()
     for topic in log.topics:  # whole steps only: every per-step topic has the same prefix
         if topic != "/task/events":
-            assert len(log[topic]) == n, topic
+            assert len(log[topic]) == (-(-n // 10) if topic in slow else n), topic
     np.testing.assert_array_equal(log["/tool/pose"]["pose.position.y"], 2.0 * np.arange(n))
     np.testing.assert_allclose(log["/controller/state"]["t_s"], np.arange(n) * 1e-3, atol=1e-12)
     assert log["/task/events"]["name"].tolist() == ["start"]

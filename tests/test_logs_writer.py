@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 import subprocess
 from pathlib import Path
@@ -16,10 +17,12 @@ from rosbags.typesys import Stores, get_typestore
 
 from study.logs import TrialLogMetadata, TrialLogWriter, read_trial_log, to_recorder_frame, write_trial_log
 from study.logs.blocks import rotation_to_quaternion
-from study.logs.exceptions import LogFormatError
+from study.logs.exceptions import LogFormatError, LogWriteError
 from study.logs.schemas import TOPICS
 from study.sim.recorder import COLUMNS
 
+FAST = ("/tool/pose", "/tool/twist", "/tool/wrench/applied", "/controller/state", "/task/reference")
+SLOW = "/joint_states /tool/wrench/estimated /subject/state"
 JAZZY = get_typestore(Stores.ROS2_JAZZY)
 NAMES = [f"a{i + 1}" for i in range(7)]
 META = TrialLogMetadata("S01-var-1", "writing-task", "var", "S01", 7, "lwr4", extra={"repetition": "1"})
@@ -80,8 +83,24 @@ ORDER = (
 )
 
 
-def _write(path: Path, s: dict[str, np.ndarray], decimation: int = 1, events: bool = True) -> Path:
-    with TrialLogWriter(path, META, NAMES, decimation=decimation, law="impedance") as w:
+def _write(
+    path: Path,
+    s: dict[str, np.ndarray],
+    decimation: int = 1,
+    events: bool = True,
+    slow_decimation: int = 1,
+    message_indexes: bool = True,
+) -> Path:
+    """The steps ``s`` logged (at full rate with message indexes unless told otherwise)."""
+    with TrialLogWriter(
+        path,
+        META,
+        NAMES,
+        decimation=decimation,
+        law="impedance",
+        slow_decimation=slow_decimation,
+        message_indexes=message_indexes,
+    ) as w:
         w.event(0.0, "start", "subject S01")
         for k in range(len(s["t_s"])):
             w.append(*(s[name][k] for name in ORDER))
@@ -104,7 +123,7 @@ def log_path(tmp_path_factory: pytest.TempPathFactory, steps: dict[str, np.ndarr
 def test_read_back_gives_the_simulated_values(log_path: Path, steps: dict[str, np.ndarray]) -> None:
     log = read_trial_log(log_path)
     assert log.complete and log.truncation == ""
-    assert log.metadata == META
+    assert log.metadata == dataclasses.replace(META, slow_topics=SLOW)
     assert log.end["complete"] == "true" and log.end["steps"] == "1000"
     assert set(log.topics) == {t.name for t in TOPICS}
     for topic in TOPICS[:-1]:
@@ -229,6 +248,67 @@ def test_finished_file_passes_crc_checks(log_path: Path) -> None:
 def test_rerun_mcap_check_full(log_path: Path) -> None:
     out = subprocess.run(["rerun", "mcap", "check", "--full", str(log_path)], capture_output=True, text=True)
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+@pytest.fixture(scope="module")
+def lean_path(tmp_path_factory: pytest.TempPathFactory, steps: dict[str, np.ndarray]) -> Path:
+    """The writer's defaults: slow topics on one step in 10, no message indexes."""
+    path = tmp_path_factory.mktemp("lean") / "trial.mcap"
+    with TrialLogWriter(path, META, NAMES, law="impedance") as w:
+        for k in range(len(steps["t_s"])):
+            w.append(*(steps[name][k] for name in ORDER))
+            if k == 123:
+                w.event(steps["t_s"][k], "pen_down")
+    return path
+
+
+def test_default_log_keeps_the_fast_topics_at_every_step_and_the_slow_ones_at_one_in_ten(
+    lean_path: Path, steps: dict[str, np.ndarray]
+) -> None:
+    log = read_trial_log(lean_path)
+    assert log.complete and log.metadata is not None
+    assert log.metadata.slow_decimation == 10 and log.metadata.slow_topics == SLOW
+    for topic in (
+        "/tool/pose",
+        "/tool/twist",
+        "/tool/wrench/applied",
+        "/controller/state",
+        "/task/reference",
+    ):
+        np.testing.assert_allclose(log[topic]["t_s"], steps["t_s"], atol=1e-12)
+    for topic in SLOW.split():
+        np.testing.assert_allclose(log[topic]["t_s"], steps["t_s"][::10], atol=1e-12)  # steps 0, 10, ...
+    js = log["/joint_states"]
+    np.testing.assert_array_equal(js[[f"position.{n}" for n in NAMES]], steps["q"][::10])
+    np.testing.assert_array_equal(log["/subject/state"]["sigma"], steps["sigma"][::10])
+    frame = to_recorder_frame(log)
+    assert len(frame) == 1000
+    np.testing.assert_array_equal(frame[["x_m", "y_m", "z_m"]], steps["x"])
+    np.testing.assert_array_equal(frame["vibration_index"], steps["vibration_index"])
+    # the estimate held from its last message: rows 10..19 carry step 10's
+    np.testing.assert_array_equal(
+        frame[["fx_hat_n", "fy_hat_n", "fz_hat_n"]], np.repeat(steps["f_estimated"][::10], 10, 0)
+    )
+    assert log["/task/events"]["name"].tolist() == ["pen_down"]
+
+
+def test_default_log_reads_with_the_mcap_reader_without_message_indexes(lean_path: Path) -> None:
+    with open(lean_path, "rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        assert all(not c.message_index_offsets for c in summary.chunk_indexes)
+        counts: dict[str, int] = {}
+        for _, channel, _ in reader.iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    assert counts == {**dict.fromkeys(FAST, 1000), **dict.fromkeys(SLOW.split(), 100), "/task/events": 1}
+    assert summary.statistics.message_count == sum(counts.values())
+
+
+def test_slow_decimation_below_one_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(LogWriteError, match="slow_decimation must be >= 1"):
+        TrialLogWriter(tmp_path / "x.mcap", META, NAMES, slow_decimation=0)
+    assert not (tmp_path / "x.mcap").exists()
 
 
 def test_decimation_and_law_change(tmp_path: Path) -> None:

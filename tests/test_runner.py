@@ -35,7 +35,7 @@ def test_same_seed_same_numbers_and_repetitions_differ() -> None:
 
 
 def test_results_do_not_depend_on_jobs(tmp_path: Path) -> None:
-    proto = load_protocol(FORCE_STEP, SHORT)
+    proto = load_protocol(FORCE_STEP, [*SHORT, "logging.csv=true"])
     serial = run_protocol(proto, tmp_path / "serial", jobs=1)
     parallel = run_protocol(proto, tmp_path / "parallel", jobs=2)
     cols = ["trial_id", "status", "steps", "final_speed_m_s", "max_force_n", "work_j"]
@@ -58,7 +58,7 @@ def test_an_unbuildable_trial_is_reported_as_failed() -> None:
 
 def test_force_step_logs_the_force_switching_on_and_the_end(tmp_path: Path) -> None:
     # reference: the protocol's force.start_s and duration_s; the force column of the series
-    proto = load_protocol(FORCE_STEP, ["duration_s=0.5"])
+    proto = load_protocol(FORCE_STEP, ["duration_s=0.5", "logging.csv=true"])
     start_s, newton = proto.force.start_s, np.array(proto.force.newton)
     run_protocol(proto, tmp_path / "run")
     events = pd.read_csv(next((tmp_path / "run" / "trials").glob("*.events.csv")))

@@ -45,9 +45,13 @@ def test_arc_points_lie_on_the_circle_at_the_swept_angle() -> None:
     centre = np.array([0.0, -r])
     for s in np.linspace(0.0, arc.length, 9):
         phi = math.pi / 2 - s / r  # angle of the point about the centre
-        np.testing.assert_allclose(arc.point(s)[:2], centre + r * np.array([math.cos(phi), math.sin(phi)]), atol=1e-15)
+        np.testing.assert_allclose(
+            arc.point(s)[:2], centre + r * np.array([math.cos(phi), math.sin(phi)]), atol=1e-15
+        )
         np.testing.assert_allclose(arc.tangent(s)[:2], [math.sin(phi), -math.cos(phi)], atol=1e-15)
-    np.testing.assert_allclose(arc.table.points(np.array([0.0, arc.length])), [[0, 0, 0], [r, -r, 0]], atol=1e-15)
+    np.testing.assert_allclose(
+        arc.table.points(np.array([0.0, arc.length])), [[0, 0, 0], [r, -r, 0]], atol=1e-15
+    )
 
 
 def test_polyline_in_3d_and_its_vertices() -> None:

@@ -73,10 +73,20 @@ class McapFile:
         profile: Header profile (``ros2``).
         library: Header library string.
         compression_level: zstd level of the chunks (0 for uncompressed chunks).
+        message_indexes: Write a Message Index record per channel after each chunk (optional in
+            MCAP: readers without them scan the chunk; 16 bytes per message).
     """
 
-    def __init__(self, path: str | Path, profile: str, library: str, compression_level: int = 1) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        profile: str,
+        library: str,
+        compression_level: int = 1,
+        message_indexes: bool = True,
+    ) -> None:
         self.path = Path(path)
+        self.message_indexes = message_indexes
         self._file = open(self.path, "wb", buffering=0)  # noqa: SIM115 (closed in finish/abort)
         self._offset = 0
         self._schemas: list[Schema] = []
@@ -124,7 +134,7 @@ class McapFile:
         records: bytes,
         index: dict[int, tuple[NDArray[np.int64], NDArray[np.int64]]],
     ) -> None:
-        """Write one chunk and its message indexes.
+        """Write one chunk and (if ``message_indexes``) its message indexes.
 
         Args:
             records: The chunk's Message records, back to back.
@@ -152,11 +162,13 @@ class McapFile:
         at = chunk_offset + len(chunk)
         for channel_id in sorted(index):
             t, off = index[channel_id]
+            self._counts[channel_id] += len(t)
+            if not self.message_indexes:
+                continue
             piece = message_index(channel_id, t, off)
             index_offsets[channel_id] = at
             at += len(piece)
             pieces.append(piece)
-            self._counts[channel_id] += len(t)
         self._write(b"".join(pieces))
         self._chunk_indexes.append(
             ChunkIndex(

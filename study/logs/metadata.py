@@ -28,6 +28,9 @@ class TrialLogMetadata:
         robot: Robot name, one of `ROBOTS`.
         control_dt_s: Control period [s].
         decimation: One step in ``decimation`` is logged.
+        slow_decimation: The ``slow_topics`` are on one logged step in ``slow_decimation``
+            (from the first), the other per-step topics on every logged step.
+        slow_topics: Names of the slow topics, separated by spaces.
         software_version: Version of the ``study`` package that wrote the log.
         extra: Further string entries (repetition, training, ...), kept as they are.
     """
@@ -40,6 +43,8 @@ class TrialLogMetadata:
     robot: str
     control_dt_s: float = 0.001
     decimation: int = 1
+    slow_decimation: int = 1
+    slow_topics: str = ""
     software_version: str = study.__version__
     extra: Mapping[str, str] = field(default_factory=dict)
 
@@ -48,6 +53,8 @@ class TrialLogMetadata:
             raise LogFormatError(f"robot must be one of {ROBOTS}, got {self.robot!r}")
         if self.decimation < 1:
             raise LogFormatError(f"decimation must be >= 1, got {self.decimation}")
+        if self.slow_decimation < 1:
+            raise LogFormatError(f"slow_decimation must be >= 1, got {self.slow_decimation}")
         if not self.control_dt_s > 0:
             raise LogFormatError(f"control_dt_s must be > 0, got {self.control_dt_s}")
 
@@ -79,6 +86,8 @@ class TrialLogMetadata:
                 robot=data["robot"],
                 control_dt_s=float(data.get("control_dt_s", 0.001)),
                 decimation=int(data.get("decimation", 1)),
+                slow_decimation=int(data.get("slow_decimation", 1)),
+                slow_topics=data.get("slow_topics", ""),
                 software_version=data.get("software_version", ""),
                 extra={k: v for k, v in data.items() if k not in names},
             )

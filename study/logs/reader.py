@@ -233,9 +233,9 @@ def to_recorder_frame(log: TrialLog) -> pd.DataFrame:
     What `TrialTask.metrics` takes, rebuilt from the log alone (at the logged rate).
     """
     pose, twist = log["/tool/pose"], log["/tool/twist"]
-    applied, estimated = log["/tool/wrench/applied"], log["/tool/wrench/estimated"]
-    ctrl = log["/controller/state"]
-    n = min(len(pose), len(twist), len(applied), len(estimated), len(ctrl))
+    applied, ctrl = log["/tool/wrench/applied"], log["/controller/state"]
+    n = min(len(pose), len(twist), len(applied), len(ctrl))
+    estimated = held(log["/tool/wrench/estimated"], pose["t_s"].to_numpy(dtype=float)[:n])
     src = {
         "t_s": pose["t_s"],
         "x_m": pose["pose.position.x"],
@@ -261,3 +261,18 @@ def to_recorder_frame(log: TrialLog) -> pd.DataFrame:
         "vibration_index": ctrl["vibration_index"],
     }
     return pd.DataFrame({c: np.asarray(src[c], dtype=float)[:n] for c in COLUMNS})
+
+
+def held(topic: pd.DataFrame, t_s: np.ndarray) -> pd.DataFrame:
+    """``topic``'s rows at the times ``t_s``: at each, its last message at or before it (a topic
+    logged at a lower rate, `TrialLogWriter`'s slow topics, held between its messages; NaN before
+    its first one)."""
+    t = topic["t_s"].to_numpy(dtype=float)
+    t_s = np.asarray(t_s, dtype=float)
+    if len(t) == 0:
+        return pd.DataFrame({c: np.full(len(t_s), np.nan) for c in topic.columns})
+    i = np.searchsorted(t, t_s, side="right") - 1
+    out = topic.iloc[np.maximum(i, 0)].reset_index(drop=True)
+    out.loc[i < 0, :] = np.nan
+    out["t_s"] = t_s
+    return out

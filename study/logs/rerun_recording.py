@@ -29,7 +29,7 @@ import rerun as rr
 from numpy.typing import NDArray
 
 from study.logs.exceptions import LogFormatError
-from study.logs.reader import read_trial_log
+from study.logs.reader import held, read_trial_log
 from study.robots.description import Link, RobotDescription, dh_transform
 from study.robots.model import ControlModel
 
@@ -197,14 +197,16 @@ def log_to_rerun(
     )
     for name, color in (("applied", (220, 30, 30)), ("estimated", (30, 160, 30))):
         wrench = topics[f"/tool/wrench/{name}"]
-        f = wrench[["wrench.force.x", "wrench.force.y", "wrench.force.z"]].to_numpy(dtype=float)
+        xyz = ["wrench.force.x", "wrench.force.y", "wrench.force.z"]
+        f = held(wrench, t)[xyz].to_numpy(dtype=float)  # at the pose's times (a slow topic held)
         rec.log(f"world/tool/force/{name}", rr.Arrows3D.from_fields(colors=[color]), static=True)
         rec.send_columns(
             f"world/tool/force/{name}",
             indexes=time,
             columns=rr.Arrows3D.columns(origins=x, vectors=np.nan_to_num(f) * ARROW_M_PER_N),
         )
-        _series(rec, f"plots/force_{name}_n", t, f, ["x", "y", "z"])
+        t_f = wrench["t_s"].to_numpy(dtype=float)
+        _series(rec, f"plots/force_{name}_n", t_f, wrench[xyz].to_numpy(dtype=float), ["x", "y", "z"])
     ref = topics.get("/task/reference")
     if ref is not None and len(ref):
         points = ref[["point.x", "point.y", "point.z"]].to_numpy(dtype=float)

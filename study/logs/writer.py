@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -47,6 +48,24 @@ FloatArray = NDArray[np.float64]
 _MESSAGE_HEADER = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, log, publish time
 _NAN3 = np.full(3, np.nan)
 _NAN33 = np.full((3, 3), np.nan)
+
+
+SLOW_DECIMATION = 10
+"""Default: the slow topics (`TrialLogWriter`) on one logged step in 10 (100 Hz at 1 kHz)."""
+
+
+@dataclass(frozen=True)
+class _RowLayout:
+    """The records of some topics in one block row: channels, the row's bytes with every number
+    zero, where each float64 goes and from which block column, each record's start and stamp."""
+
+    channels: list[int]
+    template: NDArray[np.uint8]
+    float_pos: NDArray[np.int64]
+    float_src: NDArray[np.int64]
+    record_at: NDArray[np.int64]
+    stamp_at: NDArray[np.int64]
+    row_bytes: int
 
 
 def _header(frame_id: str, sec: int, nanosec: int) -> dict[str, Any]:
@@ -86,9 +105,13 @@ class TrialLogWriter:
         reference: bool = True,
         chunk_size: int = 64 * 1024,
         compression_level: int = 1,
+        slow_decimation: int = SLOW_DECIMATION,
+        message_indexes: bool = False,
     ) -> None:
         if decimation < 1:
             raise LogWriteError(f"decimation must be >= 1, got {decimation}")
+        if slow_decimation < 1:
+            raise LogWriteError(f"slow_decimation must be >= 1, got {slow_decimation}")
         self.path = Path(path)
         self.metadata = metadata
         self.joint_names = [str(n) for n in joint_names]
@@ -96,19 +119,17 @@ class TrialLogWriter:
         self.decimation = int(decimation)
         self.cols = Columns(self.n)
         self._law = str(law)
-        self._step_topics: list[Topic] = [
-            JOINT_STATES,
-            TOOL_POSE,
-            TOOL_TWIST,
-            WRENCH_APPLIED,
-            WRENCH_ESTIMATED,
-            CONTROLLER_STATE,
-        ]
-        if subject:
-            self._step_topics.append(SUBJECT_STATE)
+        self.slow_decimation = int(slow_decimation)
+        self._fast_topics: list[Topic] = [TOOL_POSE, TOOL_TWIST, WRENCH_APPLIED, CONTROLLER_STATE]
         if reference:
-            self._step_topics.append(TASK_REFERENCE)
-        self._file = McapFile(self.path, "ros2", f"phri-study/{study.__version__}", compression_level)
+            self._fast_topics.append(TASK_REFERENCE)
+        self._slow_topics: list[Topic] = [JOINT_STATES, WRENCH_ESTIMATED]
+        if subject:
+            self._slow_topics.append(SUBJECT_STATE)
+        self._step_topics = [*self._fast_topics, *self._slow_topics]
+        self._file = McapFile(
+            self.path, "ros2", f"phri-study/{study.__version__}", compression_level, message_indexes
+        )
         self._channel: dict[str, int] = {}
         self._schemas: dict[str, str] = {}
         for topic in [*self._step_topics, TASK_EVENTS]:
@@ -118,10 +139,19 @@ class TrialLogWriter:
             self._channel[topic.name] = self._file.add_channel(
                 topic.name, "cdr", schema_id, {"offered_qos_profiles": OFFERED_QOS_PROFILES}
             )
-        self._file.add_metadata(TRIAL_RECORD, {**metadata.record(), "decimation": str(self.decimation)})
+        self._file.add_metadata(
+            TRIAL_RECORD,
+            {
+                **metadata.record(),
+                "decimation": str(self.decimation),
+                "slow_decimation": str(self.slow_decimation),
+                "slow_topics": " ".join(t.name for t in self._slow_topics),
+            },
+        )
         self._encode_event = encoder(TASK_EVENTS.type, self._schemas[TASK_EVENTS.type])
         self._build_templates()
-        self._block_rows = max(1, chunk_size // self._row_bytes)
+        per_row = self._fast.row_bytes + self._slow.row_bytes / self.slow_decimation
+        self._block_rows = max(1, int(chunk_size // per_row))
         self._block = np.full((self._block_rows, self.cols.width), np.nan)
         self._k = 0  # rows in the block
         self._step = 0  # steps seen (logged or not)
@@ -212,29 +242,40 @@ class TrialLogWriter:
             TASK_REFERENCE.name: ("reference",),
         }
         self.templates: dict[str, MessageTemplate] = {}
-        heads, float_pos, float_src, record_at, stamp_at = [], [], [], [], []
-        at = 0
         for topic in self._step_topics:
             n_slots, build = builders[topic.name]
-            tpl = MessageTemplate(topic.type, self._schemas[topic.type], n_slots, build)
-            self.templates[topic.name] = tpl
+            self.templates[topic.name] = MessageTemplate(
+                topic.type, self._schemas[topic.type], n_slots, build
+            )
+        self._fast = self._layout(self._fast_topics, sources)
+        self._slow = self._layout(self._slow_topics, sources)
+
+    def _layout(self, topics: Sequence[Topic], sources: Mapping[str, tuple[str, ...]]) -> _RowLayout:
+        """The records of ``topics`` for one block row, back to back, with where the numbers go."""
+        heads, float_pos, float_src, record_at, stamp_at = [], [], [], [], []
+        at = 0
+        for topic in topics:
+            tpl = self.templates[topic.name]
             heads.append(
                 _MESSAGE_HEADER.pack(0x05, 22 + tpl.size, self._channel[topic.name], 0, 0, 0) + tpl.data
             )
             src = self.cols.index(*sources[topic.name])
-            if len(src) != n_slots:
-                raise LogWriteError(f"{topic.name}: {n_slots} slots but {len(src)} source columns")
+            if len(src) != tpl.n_slots:
+                raise LogWriteError(f"{topic.name}: {tpl.n_slots} slots but {len(src)} source columns")
             float_pos += [at + PAYLOAD_AT + int(p) for p in tpl.float_at]
             float_src += src
             record_at.append(at)
             stamp_at.append(at + PAYLOAD_AT + tpl.stamp_at)
             at += len(heads[-1])
-        self._row_template = np.frombuffer(b"".join(heads), dtype=np.uint8).copy()
-        self._float_pos = np.asarray(float_pos, dtype=np.int64)
-        self._float_src = np.asarray(float_src, dtype=np.int64)
-        self._record_at = np.asarray(record_at, dtype=np.int64)
-        self._stamp_at = np.asarray(stamp_at, dtype=np.int64)
-        self._row_bytes = at
+        return _RowLayout(
+            [self._channel[t.name] for t in topics],
+            np.frombuffer(b"".join(heads), dtype=np.uint8).copy(),
+            np.asarray(float_pos, dtype=np.int64),
+            np.asarray(float_src, dtype=np.int64),
+            np.asarray(record_at, dtype=np.int64),
+            np.asarray(stamp_at, dtype=np.int64),
+            at,
+        )
 
     def set_law(self, law: str) -> None:
         """Name of the control law from the next logged step on."""
@@ -400,51 +441,52 @@ class TrialLogWriter:
 
     # -- flushing --------------------------------------------------------------------------
     def _flush(self) -> None:
-        """Turn the block and its events into one chunk and write it."""
+        """Turn the block and its events into one chunk and write it: every row's fast topics,
+        and the slow topics on every ``slow_decimation``-th logged row (from the first)."""
         B = self._k
         if B == 0 and not self._events:
             return
-        channels = [self._channel[topic.name] for topic in self._step_topics]
-        seq0 = np.array([self._sequence[ch] for ch in channels], dtype=np.int64)
-        recs = np.empty((B, self._row_bytes), dtype=np.uint8)
-        cols = self.cols.slices
-        fill_records(
-            self._block,
-            B,
-            cols["R"].start,
-            cols["quaternion"].start,
-            self._row_template,
-            self._float_pos,
-            self._float_src,
-            self._record_at,
-            self._stamp_at,
-            seq0,
-            recs,
-        )
-        for ch in channels:
-            self._sequence[ch] += B
+        full = np.flatnonzero((self.steps_logged + np.arange(B)) % self.slow_decimation == 0)
+        fast = self._records(self._fast, self._block[:B])
+        slow = self._records(self._slow, self._block[full])
+        is_full = np.zeros(B, dtype=np.int64)
+        is_full[full] = 1
+        sizes = self._fast.row_bytes + self._slow.row_bytes * is_full
+        row_at = np.concatenate([[0], np.cumsum(sizes)])
+        recs = np.empty(int(row_at[-1]), dtype=np.uint8)
+        recs[row_at[:B, None] + np.arange(self._fast.row_bytes)] = fast
+        slow_at = row_at[full] + self._fast.row_bytes
+        if len(full):
+            recs[slow_at[:, None] + np.arange(self._slow.row_bytes)] = slow
         t = self._block[:B, 0] * 1e9
         stamp_ns = np.round(np.where(t > 0, t, 0.0)).astype(np.int64)
-        # Rows are back to back; the events of the block slot in before the row they precede.
+        # The events of the block slot in before the row they precede.
         ev_rows = np.array([r for r, _, _ in self._events], dtype=np.int64)
         ev_sizes = np.array([len(rec) for _, _, rec in self._events], dtype=np.int64)
         shift = np.concatenate([[0], np.cumsum(ev_sizes)])[
             np.searchsorted(ev_rows, np.arange(B), side="right")
         ]
-        row_start = np.arange(B, dtype=np.int64) * self._row_bytes + shift
-        index = {ch: (stamp_ns, row_start + at) for ch, at in zip(channels, self._record_at, strict=True)}
+        index = {
+            ch: (stamp_ns, row_at[:B] + shift + at)
+            for ch, at in zip(self._fast.channels, self._fast.record_at, strict=True)
+        }
+        index.update(
+            {
+                ch: (stamp_ns[full], slow_at + shift[full] + at)
+                for ch, at in zip(self._slow.channels, self._slow.record_at, strict=True)
+            }
+        )
         if self._events:
-            flat = recs.reshape(-1)
             pieces: list[bytes] = []
             ev_at = []
             prev = pos = 0
             for r, _, rec in self._events:
-                cut = r * self._row_bytes
-                pieces += [flat[prev:cut].tobytes(), rec]
+                cut = int(row_at[r])
+                pieces += [recs[prev:cut].tobytes(), rec]
                 ev_at.append(pos + cut - prev)
                 pos += cut - prev + len(rec)
                 prev = cut
-            pieces.append(flat[prev:].tobytes())
+            pieces.append(recs[prev:].tobytes())
             body = b"".join(pieces)
             ev_t = np.array([t_ns for _, t_ns, _ in self._events], dtype=np.int64)
             index[self._channel[TASK_EVENTS.name]] = (ev_t, np.array(ev_at, dtype=np.int64))
@@ -454,6 +496,31 @@ class TrialLogWriter:
         self.steps_logged += B
         self._k = 0
         self._events = []
+
+    def _records(self, layout: _RowLayout, rows: FloatArray) -> NDArray[np.uint8]:
+        """The Message records (len(rows), layout.row_bytes) of ``layout``'s topics for ``rows``
+        (numbered on from each channel's sequence so far)."""
+        out = np.empty((len(rows), layout.row_bytes), dtype=np.uint8)
+        if not len(rows) or not layout.channels:
+            return out
+        seq0 = np.array([self._sequence[ch] for ch in layout.channels], dtype=np.int64)
+        cols = self.cols.slices
+        fill_records(
+            np.ascontiguousarray(rows),
+            len(rows),
+            cols["R"].start,
+            cols["quaternion"].start,
+            layout.template,
+            layout.float_pos,
+            layout.float_src,
+            layout.record_at,
+            layout.stamp_at,
+            seq0,
+            out,
+        )
+        for ch in layout.channels:
+            self._sequence[ch] += len(rows)
+        return out
 
     # -- closing ---------------------------------------------------------------------------
     def close(self, complete: bool = True, status: str = "", reason: str = "") -> None:
@@ -550,6 +617,7 @@ def write_trial_log(
         metadata,
         joint_names,
         decimation=metadata.decimation,
+        slow_decimation=metadata.slow_decimation,
         law=law,
         subject="hand_target" in extra or "sigma" in extra,
         reference="reference" in extra,

@@ -429,6 +429,25 @@ class SafetySpec:
         """No cross-field rules."""
 
 
+@dataclass(frozen=True, kw_only=True)
+class LoggingSpec:
+    """The ``[logging]`` table: what each trial's MCAP log holds (docs/log-format.md)."""
+
+    slow_decimation: int = param(
+        "The slow topics (/joint_states, /tool/wrench/estimated, /subject/state) on one logged step "
+        "in N; the others, which the metrics read, on every step",
+        10,
+        ge=1,
+    )
+    message_indexes: bool = param(
+        "Write MCAP message indexes (16 bytes per message; rosbags' rosbag2 reader needs them)", False
+    )
+    csv: bool = param("Also write trials/<id>.csv, the runner's time series (the MCAP holds it)", False)
+
+    def check(self) -> None:
+        """No cross-field rules."""
+
+
 SubjectSource = Literal["scripted", "cohort"]
 HandMode = Literal["grip", "payload"]
 TimeLaw = Literal["min_jerk", "raised_cosine", "half_cosine"]
@@ -642,6 +661,7 @@ class Protocol:
     controller: ControllerSpec = table("controller")
     force: ForceSpec = table("force")
     safety: SafetySpec = table("safety")
+    logging: LoggingSpec = table("logging")
     subjects: SubjectsSpec = table("subjects")
     writing: WritingSpec = table("writing")
     one_dof: OneDofSpec = table("one_dof")
