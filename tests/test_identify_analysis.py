@@ -84,3 +84,13 @@ def test_posture_names_follow_table2_within_2_cm() -> None:
     assert idf.posture_name(np.array([0.95, 0.10, 1.06])) == "P3"
     assert idf.posture_name(np.array([0.95 + 0.0199, 0.10, 1.06])) == "P3"
     assert idf.posture_name(np.array([0.95 + 0.0201, 0.10, 1.06])) == "x0.970_y0.100"
+
+
+@pytest.mark.parametrize(
+    ("kmax", "bar"), [(370.0, 100.0), (399.9, 100.0), (400.0, 200.0), (1300.0, 500.0), (40.0, 20.0)]
+)
+def test_fig12_scale_bar_is_a_round_stiffness_near_half_the_largest(kmax: float, bar: float) -> None:
+    # reference: the 1-2-5 series at or below kmax / 2, written out (400 / 2 = 200: just at the step)
+    from study.analysis.identify_figures import _scale_bar_n_per_m
+
+    assert _scale_bar_n_per_m(kmax) == bar

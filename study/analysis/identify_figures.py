@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -92,7 +93,7 @@ def figure12(results: pd.DataFrame, subject: str, sigma: float, path: Path) -> P
     ax.set_xlim(x_lo, x_hi)
     ax.set_ylim(y_lo, y_hi)
     bar = _scale_bar_n_per_m(kmax)
-    bx, by = x_lo + 0.02 * (x_hi - x_lo), y_lo + 0.05 * (y_hi - y_lo)
+    bx, by = x_lo + 0.05 * (x_hi - x_lo), y_lo + 0.05 * (y_hi - y_lo)
     ax.plot([bx, bx + bar * scale], [by, by], "k-", lw=2.5)
     ax.annotate(f"{bar:g} N/m", (bx + 0.5 * bar * scale, by + 0.006), ha="center", va="bottom", fontsize=8)
     ax.set_xlabel("x, robot base frame [m]")
@@ -102,18 +103,15 @@ def figure12(results: pd.DataFrame, subject: str, sigma: float, path: Path) -> P
     ax.legend(fontsize=8, loc="upper right")
     ax.set_title(f"Stiffness ellipses, subject {subject}, \u03c3 = {sigma:g} (001 Fig. 12)", fontsize=10)
     estimator = str(rows["estimator"].iloc[0]) if "estimator" in rows else "?"
-    fig.text(
-        0.5,
-        0.01,
-        f"Symmetric part of K ({estimator} estimator); semi-axes = principal stiffnesses, drawn "
-        f"{1e3 * scale * 100:.1f} mm per 100 N/m, along the eigenvectors; angle of the major axis from x."
-        f"\nn = {len(rows)} tests, {int(rows['pulses'].sum())} pulses (x and y trapezoids)"
-        + ("; dashed: the subject's true arm (its model's parameters)" if has_truth else ""),
-        ha="center",
-        va="bottom",
-        fontsize=8,
+    caption = (
+        f"Symmetric part of K ({estimator} estimator): semi-axes = principal stiffnesses along its "
+        f"eigenvectors, drawn {1e3 * scale * 100:.1f} mm per 100 N/m; labels: major / minor "
+        f"stiffness, angle of the major axis from x. n = {len(rows)} tests, "
+        f"{int(rows['pulses'].sum())} pulses (x and y trapezoids)"
+        + ("; dashed: the subject's true arm (from its model's parameters)." if has_truth else ".")
     )
-    fig.tight_layout(rect=(0.0, 0.06, 1.0, 1.0))
+    fig.text(0.5, 0.01, textwrap.fill(caption, 105), ha="center", va="bottom", fontsize=8)
+    fig.tight_layout(rect=(0.0, 0.08, 1.0, 1.0))
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
