@@ -280,7 +280,7 @@ def _blocks(
               display.per_condition(per_condition, metrics, {})),
     ]  # fmt: skip
     for sec in sections:
-        b.append(Block("h2", sec.title))
+        b.append(Block("h2", sec.title, anchor=sec.name))
         b += [Block("table", caption, table) for caption, table in sec.tables]
         b += [Block("figure", f.caption, path=f.path) for f in sec.figures]
         b += [Block("p", note) for note in sec.notes]

@@ -32,6 +32,8 @@ class Block:
     table: pd.DataFrame | None = None
     path: Path | None = None
     items: list[str] = field(default_factory=list)
+    anchor: str = ""
+    """HTML id of a heading (a section's name), so a link or a test can find it."""
 
 
 def _cell(v: object) -> str:
@@ -116,7 +118,8 @@ def render_html(title: str, blocks: list[Block]) -> str:
     n_table = n_fig = 0
     for b in blocks:
         if b.kind in ("h1", "h2"):
-            out.append(f"<{b.kind}>{esc(b.text)}</{b.kind}>")
+            anchor = f' id="{esc(b.anchor)}"' if b.anchor else ""
+            out.append(f"<{b.kind}{anchor}>{esc(b.text)}</{b.kind}>")
         elif b.kind == "p":
             out.append(f"<p>{esc(b.text)}</p>")
         elif b.kind == "list":
