@@ -28,29 +28,37 @@ ROOT = Path(__file__).resolve().parent.parent
 runner = CliRunner()
 PROTOCOLS = sorted(p.stem for p in (ROOT / "protocols").glob("*.toml"))
 
+WRITING = [
+    "subjects.n=1", "protocol.repetitions=1", "subjects.training_repetitions=0", "protocol.duration_s=1",
+]  # fmt: skip
 #: Overrides that make each protocol's run tiny (seconds); the report must still succeed when a
 #: short duration leaves every trial timed out.
 TINY: dict[str, list[str]] = {
     "one-dof": ["protocol.duration_s=4.5"],
     "force-step": ["protocol.duration_s=0.6"],
     "stability-probe": [
-        "stability_probe.alphas=0.05,1", "stability_probe.dampings_ns_per_m=20", "protocol.duration_s=1",
+        "stability_probe.alphas=0.05,1",
+        "stability_probe.dampings_ns_per_m=20",
+        "protocol.duration_s=1",
     ],  # fmt: skip
     "disturbance": ["disturbance.fractions=1,0.675", "protocol.duration_s=4"],
     "identification": [
-        "identification.cycles=1", "identification.break_s=0.2", "subjects.n=1", "protocol.duration_s=4",
+        "identification.cycles=1",
+        "identification.break_s=0.2",
+        "subjects.n=1",
+        "protocol.duration_s=4",
     ],  # fmt: skip
     "linear-guidance": ["subjects.n=1", "protocol.duration_s=1"],
     "circular-guidance": ["subjects.n=1", "protocol.duration_s=1"],
-    "writing-task": ["subjects.n=1", "protocol.repetitions=1", "subjects.training_repetitions=0", "protocol.duration_s=1"],
-    "writing-laws": ["subjects.n=1", "protocol.repetitions=1", "subjects.training_repetitions=0", "protocol.duration_s=1"],
-    "writing-redundancy": [
-        "subjects.n=1", "protocol.repetitions=1", "subjects.training_repetitions=0", "protocol.duration_s=1",
-    ],  # fmt: skip
+    "writing-task": WRITING,
+    "writing-laws": WRITING,
+    "writing-redundancy": WRITING,
 }
 #: Protocols whose tiny run takes more than a few seconds here (cohort subjects on the Smart Six
 #: or the LWR4 with its writing setup): in the slow suite.
-SLOW = {"identification", "linear-guidance", "circular-guidance", "writing-laws", "writing-redundancy", "one-dof"}
+SLOW = {
+    "identification", "linear-guidance", "circular-guidance", "writing-laws", "writing-redundancy", "one-dof",
+}  # fmt: skip
 
 
 def test_every_protocol_has_a_plan_whose_comparisons_and_sections_fit_it() -> None:
@@ -135,7 +143,8 @@ def test_report_of_a_tiny_run_of_every_protocol(name: str, tmp_path: Path) -> No
             values = values.dropna()
             if values.empty:
                 continue
-            assert per.loc[cond, f"{metric}_mean"] == pytest.approx(values.mean(), rel=1e-5, abs=1e-12)  # %.6g in the CSV
+            expected = pytest.approx(values.mean(), rel=1e-5, abs=1e-12)  # %.6g in the CSV
+            assert per.loc[cond, f"{metric}_mean"] == expected
             cell = mean_sd(values.mean(), values.std(), len(values), resolution(metric))
             assert shown.loc[cond, label(metric)] == cell, (cond, metric)
 
