@@ -59,16 +59,34 @@ def protocols(
         typer.echo("  ".join(c.ljust(w) for c, w in zip(r[:4], widths, strict=True)) + "  " + r[4])
 
 
-def _resolve(name: str, folder: Path | None) -> Path:
+def resolve_protocol(name: str, folder: Path | None = None) -> Path:
+    """The protocol file NAME stands for: a ``.toml`` path as given, else ``<folder>/NAME.toml``
+    (folder: ``--dir``, else ./protocols when it exists, else the checkout's protocols/).
+
+    `study protocols show`, `study check` and `study stability region` resolve names with it.
+
+    Raises:
+        ProtocolError: No such file; the message lists the protocols of the folder.
+    """
     path = Path(name)
-    if path.suffix == ".toml" and path.exists():
-        return path
-    candidate = _folder(folder) / f"{name}.toml"
-    if candidate.exists():
+    if path.suffix == ".toml":
+        if path.is_file():
+            return path
+        raise ProtocolError(f"protocol file not found: {path}", path=path)
+    where = _folder(folder)
+    candidate = where / f"{name}.toml"
+    if candidate.is_file():
         return candidate
-    names = ", ".join(sorted(p.stem for p in _folder(folder).glob("*.toml")))
-    _fail(f"no protocol {name!r} in {_folder(folder)}; protocols: {names}")
-    raise AssertionError  # unreachable
+    names = ", ".join(sorted(p.stem for p in where.glob("*.toml")))
+    raise ProtocolError(f"no protocol {name!r} in {where}; protocols: {names or 'none'}", path=candidate)
+
+
+def _resolve(name: str, folder: Path | None) -> Path:
+    try:
+        return resolve_protocol(name, folder)
+    except ProtocolError as exc:
+        _fail(str(exc))
+        raise AssertionError from None  # unreachable
 
 
 def _print_summary(s: ProtocolSummary) -> None:

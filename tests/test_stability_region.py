@@ -11,6 +11,7 @@ side goes unstable. The bisection, the tables and the figures have their own tes
 
 from __future__ import annotations
 
+import json
 from dataclasses import fields
 from pathlib import Path
 
@@ -157,11 +158,13 @@ def test_qi_bisection_finds_the_same_bracket(
 
 
 # ------------------------------------------------------------------------------------- CLI
-def test_cli_region_writes_table_and_figures(tmp_path: Path) -> None:
+def test_cli_region_of_one_damping_writes_its_bracket_and_no_figures(tmp_path: Path) -> None:
+    """One damping: region.csv, evaluations, bounds and the D bisection are written; Figs. 2, 3, 9
+    (a boundary over D) are skipped with a console line, and the text claims no boundary over D."""
     out = tmp_path / "r"
     res = CliRunner().invoke(
         app,
-        ["stability", "region", str(PROBE), "--dampings", "60", "--tol", "0.3", "--alpha-lo", "0.05",
+        ["stability", "region", "stability-probe", "--dampings", "60", "--tol", "0.3", "--alpha-lo", "0.05",
          "--set", "protocol.duration_s=2", "--bounds-alphas", "1", "--out", str(out)],
     )  # fmt: skip
     assert res.exit_code == 0, res.output
@@ -171,12 +174,20 @@ def test_cli_region_writes_table_and_figures(tmp_path: Path) -> None:
     evals = pd.read_csv(out / "evaluations.csv")
     assert len(evals) == table["evaluations"].iloc[0]
     assert evals["stable"].iloc[0]  # alpha = 1 first, stable
-    files = ("fig2_damping_bounds.png", "fig3_region_T_D.png", "fig9_axes.png", "bounds.csv", "region.json")
-    for name in files:
+    assert table["wall_s"].iloc[0] == pytest.approx(evals["wall_s"].sum(), rel=1e-4)
+    for name in ("bounds.csv", "region.json", "figures.md"):
         assert (out / name).stat().st_size > 0
+    assert not list(out.glob("fig*.png"))
+    assert "Figs. 2, 3 and 9 not drawn" in res.output and "axis z: 1 damping" in res.output
+    assert "every measured D" not in res.output and "one damping, D = 60 N s/m" in res.output
+    assert "not drawn" in (out / "figures.md").read_text()
+    comparison = json.loads((out / "region.json").read_text())["comparison_with_000"]["z"]
+    assert comparison["every_d_stable_above_alpha"] is None
+    assert comparison["at_one_damping"]["alpha_min"] == table["alpha_min"].iloc[0]
     ranges = pd.read_csv(out / "damping_ranges.csv")  # one measured D: the range is that D
     assert list(ranges.columns) == list(rt.RANGE_COLUMNS)
     assert (ranges["d_min_ns_per_m"].iloc[0], ranges["d_max_ns_per_m"].iloc[0]) == (60.0, 60.0)
+    assert not (out / "probe-trials").exists() and not (out / "region-partial.csv").exists()
     again = CliRunner().invoke(app, ["stability", "region", str(PROBE), "--out", str(out)])
     assert again.exit_code == 2 and "region.csv exists" in again.output
 

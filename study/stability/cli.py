@@ -13,6 +13,15 @@ from typing import Annotated, Any, NoReturn
 
 import typer
 
+from study.stability.cli_options import (
+    DelayMinOption,
+    DelayOption,
+    created_words,
+    delay_error,
+    missing_folders,
+    output_error,
+)
+
 app = typer.Typer(
     rich_markup_mode=None,
     help="Stability design of seed 001: minimum admittance damping.",
@@ -30,6 +39,7 @@ _OPTION = {
     "axis": "--axis",
     "cohort": "--cohort",
     "delay_min_s": "--delay-min-s",
+    "arm": "--arm",
 }
 
 
@@ -53,14 +63,24 @@ def _floats(text: str, option: str, count: int, meaning: str) -> list[float]:
     return values
 
 
+def _check_plot(plot: Path | None) -> Path | None:
+    """Exit 2 unless ``--plot`` can be written as a PNG; the folder its writing will create."""
+    if plot is None:
+        return None
+    if plot.suffix.lower() != ".png":
+        _fail(f"--plot {plot}: the figure is written as PNG; give a FILE.png")
+    message = output_error(plot, "--plot", folder=False)
+    if message is not None:
+        _fail(message)
+    return missing_folders(plot, folder=False)
+
+
 @app.command("min-damping")
 def min_damping_command(
     mass_kg: Annotated[float, typer.Option("--mass-kg", help="Virtual (admittance) mass M in kg, > 0")],
     delay_s: Annotated[float, typer.Option("--delay-s", help="Human reaction delay tau in s, >= 0")],
     sector: Annotated[str, typer.Option("--sector", help="ALPHA,BETA in N/m of eq. (3), 0 < ALPHA < BETA")],
-    delay: Annotated[
-        str, typer.Option("--delay", help="Delay model: pade1 (001's), padeN (N = 1..10) or exact")
-    ] = "pade1",
+    delay: DelayOption = "pade1",
     robot_mass_kg: Annotated[
         float | None, typer.Option("--robot-mass-kg", help="Robot equivalent mass M_r in kg (flexible robot)")
     ] = None,
@@ -68,12 +88,7 @@ def min_damping_command(
         float | None,
         typer.Option("--robot-stiffness-n-per-m", help="Robot equivalent stiffness K_r in N/m (with M_r)"),
     ] = None,
-    delay_min_s: Annotated[
-        float | None,
-        typer.Option(
-            "--delay-min-s", help="Shortest delay in s: the damping holds for every delay in [this, TAU]"
-        ),
-    ] = None,
+    delay_min_s: DelayMinOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object")] = False,
     plot: Annotated[
         Path | None, typer.Option("--plot", help="Write 001 Fig. 5 (Nyquist plot) as PNG")
@@ -86,14 +101,20 @@ def min_damping_command(
     alpha, beta = _floats(sector, "--sector", 2, "ALPHA,BETA in N/m with 0 < ALPHA < BETA")
     if (robot_mass_kg is None) != (robot_stiffness is None):
         _fail("--robot-mass-kg and --robot-stiffness-n-per-m go together (both or neither)")
-    if plot is not None and plot.suffix.lower() != ".png":
-        _fail(f"--plot {plot}: the figure is written as PNG; give a FILE.png")
+    created = _check_plot(plot)
+    message = delay_error(delay, delay_s, delay_min_s)
+    if message is not None:
+        _fail(message)
+    args = (mass_kg, delay_s, alpha, beta, delay, robot_mass_kg, robot_stiffness, delay_min_s)
     try:
-        result = min_damping(
-            mass_kg, delay_s, alpha, beta, delay, robot_mass_kg, robot_stiffness, delay_min_s
-        )
+        result = min_damping(*args)
     except StabilityDesignError as exc:
-        _fail(f"{_OPTION.get(exc.key, exc.key)}: {exc}")
+        if exc.key != "sector" or not 0.0 < alpha < beta:
+            _fail(f"{_OPTION.get(exc.key, exc.key)}: {exc}")
+        from study.stability.infeasible import explain
+
+        why = explain(*args)
+        _fail(f"{_OPTION[why.cause]}: {why.text()}")
     if plot is not None:
         from study.stability.figures import nyquist_figure, save
 
@@ -115,7 +136,7 @@ def min_damping_command(
     if result.max_damping_ns_per_m is not None:
         typer.echo(f"maximum damping D = {result.max_damping_ns_per_m:.3f} N s/m (the robot's mode alone)")
     if plot is not None:
-        typer.echo(f"wrote {plot}")
+        typer.echo(f"wrote {plot}{created_words(created)}")
 
 
 @app.command("sector")
@@ -132,21 +153,20 @@ def sector_command(
 ) -> None:
     """Tightest sector (alpha, beta) of eq. (3) of 001 for sigma in [0, 1] over the range (Fig. 4)."""
     from study.stability.errors import StabilityDesignError
-    from study.stability.sector import arm_sector, check_range, cohort_sectors
+    from study.stability.sector import arm_sector, check_arm_sector, check_range, cohort_sectors
     from study.subjects.cohort import CohortError, load_cohort, sample_cohort
     from study.subjects.stiffness_delay import StiffnessDelayModel
 
     if (cohort is None) == (arm is None):
         _fail("give exactly one of --cohort FILE or --arm b1,b2,b3,a")
     x_min, x_max = _floats(range_m, "--range-m", 2, "XMIN,XMAX in m with XMIN < 0 < XMAX")
-    if plot is not None and plot.suffix.lower() != ".png":
-        _fail(f"--plot {plot}: the figure is written as PNG; give a FILE.png")
+    created = _check_plot(plot)
     try:
         check_range(x_min, x_max)
         if arm is not None:
             b1, b2, b3, a = _floats(arm, "--arm", 4, "b1,b2,b3,a in N/m^3, N/m^2, N/m, N/m")
             model = StiffnessDelayModel(b1, b2, b3, a, tau_s=math.nan)
-            one = arm_sector(model, x_min, x_max)
+            one = check_arm_sector(model, arm_sector(model, x_min, x_max))
             doc: dict[str, Any] = {"arm": one.as_dict()}
             rows: list[dict[str, Any] | None] = [doc["arm"]]
             models: list[tuple[str, StiffnessDelayModel, float | None]] = [("arm", model, None)]
@@ -171,7 +191,8 @@ def sector_command(
             title = f"Cohort {spec.name!r} ({cohort}), axis {axis}, n = {n}"
     except (StabilityDesignError, CohortError) as exc:
         key = getattr(exc, "key", "")
-        _fail(f"{_OPTION.get(key, '--cohort' if isinstance(exc, CohortError) else key)}: {exc}")
+        name = _OPTION.get(key, "--cohort" if isinstance(exc, CohortError) else key)
+        _fail(f"{name} {arm}: {exc}" if key == "arm" else f"{name}: {exc}")
     if plot is not None:
         from study.stability.figures import save, sector_figure
 
@@ -196,4 +217,4 @@ def sector_command(
             f"{r['beta_n_per_m']:12.2f} {r['beta_at_x_m']:9.4f} {tau:>12s}"
         )
     if plot is not None:
-        typer.echo(f"wrote {plot}")
+        typer.echo(f"wrote {plot}{created_words(created)}")

@@ -13,7 +13,12 @@ import typer
 
 
 def check(
-    protocol: Annotated[Path, typer.Argument(help="Protocol file (TOML), e.g. protocols/disturbance.toml")],
+    protocol: Annotated[
+        str,
+        typer.Argument(
+            help="Protocol name (e.g. disturbance, as `study protocols` lists them) or a .toml file"
+        ),
+    ],
     cohort: Annotated[
         Path | None, typer.Option("--cohort", help="Cohort file (overrides subjects.cohort)")
     ] = None,
@@ -32,6 +37,7 @@ def check(
     covers).
     """
     from study.protocols import ProtocolError, load_protocol
+    from study.protocols_cli import resolve_protocol
     from study.runner import RunError, resolve_cohort, sample_subjects
     from study.stability.check import check_protocol, check_table_text, design_record
     from study.stability.errors import StabilityDesignError
@@ -43,7 +49,8 @@ def check(
             _fail(f"cohort file not found: {cohort} (--cohort)")
         overrides += ["subjects.source=cohort", f"subjects.cohort={cohort}"]
     try:
-        proto = load_protocol(protocol, overrides)
+        path = resolve_protocol(protocol)
+        proto = load_protocol(path, overrides)
         cohort_path = resolve_cohort(proto, cohort)
         subjects = sample_subjects(proto, cohort_path)
         checks = check_protocol(proto, subjects)
@@ -52,7 +59,7 @@ def check(
         return
     if as_json:
         record = design_record(checks)
-        record["protocol"] = str(protocol)
+        record["protocol"] = str(path)
         record["cohort"] = str(cohort_path) if cohort_path else "scripted subject"
         typer.echo(json.dumps(record, indent=2))
     else:

@@ -32,7 +32,10 @@ import numpy as np
 import pandas as pd
 import typer
 
+from study.stability.cli_options import created_words
+
 if TYPE_CHECKING:
+    from study.stability.checkpoint import Checkpoint
     from study.stability.region import Boundary, DampingRange, RegionRequest
 
 app = typer.Typer(rich_markup_mode=None)
@@ -83,26 +86,75 @@ def _g(value: object) -> str:
 
 def seed_comparison(table: pd.DataFrame) -> dict[str, object]:
     """Per axis: the alpha above which every measured D is stable and the one below which none is
-    (000 Fig. 2: 0.25 and about 0.1)."""
+    (000 Fig. 2: 0.25 and about 0.1), over the measured D range. With one damping there is no
+    statement over D: both are None and ``at_one_damping`` holds that damping's bracket."""
     out: dict[str, object] = {}
     for axis, t in table.groupby("axis"):
         alpha = t["alpha_min"]
-        out[str(axis)] = {
-            "every_d_stable_above_alpha": float(alpha.max()) if alpha.notna().all() else None,
-            "no_d_stable_below_alpha": float(alpha.min()) if alpha.notna().any() else None,
+        over_d = t["damping_ns_per_m"].nunique() >= 2
+        entry: dict[str, object] = {
+            "dampings_ns_per_m": [float(d) for d in sorted(t["damping_ns_per_m"].unique())],
+            "every_d_stable_above_alpha": float(alpha.max()) if over_d and alpha.notna().all() else None,
+            "no_d_stable_below_alpha": float(alpha.min()) if over_d and alpha.notna().any() else None,
             "seed_every_d_stable_above_alpha": 0.25,
             "seed_no_d_stable_below_alpha": 0.1,
         }
+        if not over_d:
+            r = t.iloc[0]
+            entry["at_one_damping"] = {
+                "damping_ns_per_m": float(r["damping_ns_per_m"]),
+                "alpha_min": None if pd.isna(r["alpha_min"]) else float(r["alpha_min"]),
+                "alpha_unstable": None if pd.isna(r["alpha_unstable"]) else float(r["alpha_unstable"]),
+            }
+        out[str(axis)] = entry
     return out
+
+
+def comparison_lines(table: pd.DataFrame) -> list[str]:
+    """The console lines of `seed_comparison`: over the measured D range, or one damping's bracket
+    (no boundary over D claimed)."""
+    lines = []
+    for axis, c in seed_comparison(table).items():
+        assert isinstance(c, dict)
+        ds = c["dampings_ns_per_m"]
+        assert isinstance(ds, list)
+        one = c.get("at_one_damping")
+        if isinstance(one, dict):
+            lines.append(
+                f"axis {axis}: one damping, D = {one['damping_ns_per_m']:g} N s/m: smallest stable alpha "
+                f"{_g(one['alpha_min'])}, largest unstable alpha tested {_g(one['alpha_unstable'])}; no "
+                "boundary over D from one damping (000 compares D in [5, 60] N s/m: give --dampings with "
+                "two or more)"
+            )
+            continue
+        t = table[table["axis"] == axis]
+        floor = t.loc[t["status"] == "stable_at_lower_bound", "alpha_min"]
+        low = c["no_d_stable_below_alpha"]
+        below = (
+            f"some D stable down to alpha = {_g(low)}, the smallest searched (--alpha-lo)"
+            if low is not None and len(floor) and float(floor.min()) == low
+            else f"none stable below alpha = {_g(low)}"
+        )
+        lines.append(
+            f"axis {axis}: every measured D ({min(ds):g}..{max(ds):g} N s/m, {len(ds)} dampings) stable from "
+            f"alpha = {_g(c['every_d_stable_above_alpha'])} (000: 0.25); {below} (000: none below about 0.1)"
+        )
+    return lines
 
 
 @app.command("region")
 def region_command(
     protocol: Annotated[
-        Path, typer.Argument(help="A stability-probe protocol file (default: the shipped one)")
-    ] = DEFAULT_PROTOCOL,
+        str,
+        typer.Argument(help="A stability-probe protocol: a name or a .toml file (default: the shipped one)"),
+    ] = str(DEFAULT_PROTOCOL),
     out: Annotated[
-        Path | None, typer.Option("--out", help="Output folder (must not hold region.csv)")
+        Path | None,
+        typer.Option(
+            "--out",
+            help="Output folder (must not hold region.csv; run again into the same folder to resume "
+            "a stopped run from its probe-trials/)",
+        ),
     ] = None,
     axes: Annotated[str, typer.Option("--axes", help="Shaking axes, comma-separated: x, y, z")] = "z",
     dampings: Annotated[
@@ -155,8 +207,13 @@ def region_command(
     jobs: Annotated[int, typer.Option("--jobs", min=1, help="Parallel worker processes")] = 1,
 ) -> None:
     """The smallest stable alpha per damping D and shaking axis (000 Section V: lower alpha from 1
-    until the shaking operator makes the robot vibrate), by bisection; Figs. 2, 3 and 9."""
+    until the shaking operator makes the robot vibrate), by bisection; Figs. 2, 3 and 9.
+
+    Every probe trial's verdict is kept in OUT/probe-trials/ as it finishes and region-partial.csv
+    holds the searches finished so far: a stopped run (Ctrl-C, kill -9) run again with the same
+    options and --out reuses them and runs only the rest."""
     from study.protocols import ProtocolError
+    from study.protocols_cli import resolve_protocol
     from study.runner import RunError
     from study.stability.region import EFFECTS, RegionError, RegionRequest, run_region, subject_with
 
@@ -170,10 +227,12 @@ def region_command(
     if out is None:
         _fail("--out DIR is required (the folder for region.csv and the figures)")
         return
-    if (out / "region.csv").exists():
-        _fail(f"{out}/region.csv exists; choose another --out folder (nothing was changed)")
-    if not protocol.is_file():
-        _fail(f"protocol file not found: {protocol} (PROTOCOL)")
+    created = _check_out(out)
+    try:
+        protocol_path = resolve_protocol(protocol)
+    except ProtocolError as exc:
+        _fail(f"{exc} (PROTOCOL)")
+        return
     alphas = _floats(bounds_alphas, "--bounds-alphas") if bounds_alphas else ()
     if any(not 0.0 < a <= 1.0 for a in alphas) or d_tol <= 0:
         _fail(f"--bounds-alphas take alphas in (0, 1] and --d-tol > 0, got {bounds_alphas!r}, {d_tol:g}")
@@ -183,7 +242,7 @@ def region_command(
         _fail(str(exc))
         return
     request = RegionRequest(
-        protocol_path=protocol,
+        protocol_path=protocol_path,
         overrides=tuple(set_ or ()),
         axes=tuple(a.strip() for a in axes.split(",") if a.strip()),
         dampings_ns_per_m=_floats(dampings, "--dampings"),
@@ -198,13 +257,17 @@ def region_command(
         request.check()
         n = len(request.axes) * len(request.dampings_ns_per_m)
         start = time.perf_counter()
-        done = [0]
+        done: list[Boundary] = []
+        for axis in request.axes:  # a bad --set fails here, before anything is written
+            request.protocol(axis)
+        trials = _open_trials(out, request)
 
         def shown(b: Boundary) -> None:
-            done[0] += 1
+            done.append(b)
+            _write_partial(out, done)
             row = b.row()
             typer.echo(
-                f"[{done[0]}/{n}] axis {row['axis']} D {row['damping_ns_per_m']:g} N s/m: alpha_min "
+                f"[{len(done)}/{n}] axis {row['axis']} D {row['damping_ns_per_m']:g} N s/m: alpha_min "
                 f"{row['alpha_min']:.4g} (bracket ({row['alpha_unstable']:.4g}, {row['alpha_min']:.4g}], "
                 f"{row['status']}), {row['evaluations']} trials, {row['wall_s']:.0f} s "
                 f"[{time.perf_counter() - start:.0f} s elapsed]",
@@ -214,12 +277,59 @@ def region_command(
         per = math.ceil(math.log2((1 - alpha_lo) / tol)) + 2
         typer.echo(f"{n} searches (axes {','.join(request.axes)} x {len(request.dampings_ns_per_m)} D), "
                    f"at most {per} probe trials each", err=True)  # fmt: skip
-        boundaries = run_region(request, jobs=jobs, progress=shown)
+        boundaries = run_region(request, jobs=jobs, progress=shown, checkpoint=trials.folder)
         ranges = _ranges(boundaries, alphas, d_tol, jobs) if alphas else []
     except (ProtocolError, RegionError, RunError) as exc:
         _fail(str(exc))
         return
-    _save(out, request, boundaries, ranges)
+    _save(out, request, boundaries, ranges, created)
+    (out / PARTIAL).unlink(missing_ok=True)
+    trials.remove()
+
+
+PARTIAL = "region-partial.csv"
+"""The searches finished so far (region.csv's columns), rewritten after each (removed at the end)."""
+TRIALS = "probe-trials"
+"""Subfolder of --out keeping one file per probe trial as it finishes (removed at the end)."""
+
+
+def _check_out(out: Path) -> Path | None:
+    """Exit 2 unless ``--out`` can be the output folder; the folder it will create (None: exists)."""
+    from study.stability.cli_options import missing_folders, output_error
+
+    message = output_error(out, "--out", folder=True)
+    if message is not None:
+        _fail(message)
+    if (out / "region.csv").exists():
+        _fail(f"{out}/region.csv exists; choose another --out folder (nothing was changed)")
+    return missing_folders(out, folder=True)
+
+
+def _open_trials(out: Path, request: RegionRequest) -> Checkpoint:
+    """The checkpoint of probe trials in OUT/probe-trials (reused when it is this request's)."""
+    from study.stability.checkpoint import Checkpoint, CheckpointError
+
+    folder = out / TRIALS
+    existed = folder.is_dir()
+    try:
+        trials = Checkpoint.open(folder, request.fingerprint())
+    except CheckpointError as exc:
+        _fail(f"--out {out}: {exc}; choose another --out folder (nothing was changed)")
+        raise AssertionError from None  # unreachable: _fail exits
+    if existed and len(trials):
+        typer.echo(
+            f"resuming: {len(trials)} probe trials of an earlier run of this request in {folder} are "
+            "reused (only the rest run)",
+            err=True,
+        )
+    return trials
+
+
+def _write_partial(out: Path, boundaries: list[Boundary]) -> None:
+    """region-partial.csv: the searches finished so far, in the order they finished."""
+    from study.stability.region_tables import region_table
+
+    _write(out / PARTIAL, region_table(boundaries).to_csv(index=False, float_format="%.6g"))
 
 
 def _from_grid(run: Path, out: Path) -> None:
@@ -228,15 +338,13 @@ def _from_grid(run: Path, out: Path) -> None:
     the generated conditions, whose names, a0.05-d5, its loader refuses)."""
     from study.protocols import ProtocolError, load_protocol
     from study.stability.bisection import RegionError
-    from study.stability.region_figures import region_figures
     from study.stability.region_tables import region_table_from_grid
 
     results_csv, manifest_json = run / "results.csv", run / "manifest.json"
     for f in (results_csv, manifest_json):
         if not f.is_file():
             _fail(f"{f} not found (--from-grid takes the folder of a `study run` of a stability probe)")
-    if (out / "region.csv").exists():
-        _fail(f"{out}/region.csv exists; choose another --out folder (nothing was changed)")
+    created = _check_out(out)
     try:
         manifest = json.loads(manifest_json.read_text())
         source = Path(str(manifest["protocol_file"]))
@@ -248,16 +356,32 @@ def _from_grid(run: Path, out: Path) -> None:
         _fail(f"--from-grid {run}: {exc}")
         return
     out.mkdir(parents=True, exist_ok=True)
-    figures = region_figures(table, out)
-    _write(
-        out / "figures.md",
-        "\n\n".join(f"![{f.path.stem}]({f.path.name})\n\n*{f.caption}*" for f in figures) + "\n",
-    )
+    drawn = _figures(out, table, None)
     _write(out / "region.csv", table.to_csv(index=False, float_format="%.6g"))
     typer.echo(
         table[["axis", "damping_ns_per_m", "alpha_unstable", "alpha_min", "status"]].to_string(index=False)
     )
-    typer.echo(f"wrote {out}/region.csv, figures.md and 3 figures (from the grid of {run})")
+    for line in comparison_lines(table):
+        typer.echo(line)
+    typer.echo(f"wrote {out}/region.csv, figures.md{drawn}{created_words(created)} (from the grid of {run})")
+
+
+def _figures(out: Path, table: pd.DataFrame, ranges: pd.DataFrame | None) -> str:
+    """Figs. 2, 3, 9 and figures.md (or, when they cannot be drawn, figures.md saying why and a
+    console line); the words for the "wrote" line."""
+    from study.stability.region_figures import region_figures, skipped_reason
+
+    reason = skipped_reason(table)
+    if reason is not None:
+        typer.echo(reason, err=True)
+        _write(out / "figures.md", f"{reason}.\n")
+        return " (no figures)"
+    figures = region_figures(table, out, ranges)
+    _write(
+        out / "figures.md",
+        "\n\n".join(f"![{f.path.stem}]({f.path.name})\n\n*{f.caption}*" for f in figures) + "\n",
+    )
+    return f" and {len(figures)} figures"
 
 
 def _ranges(
@@ -284,9 +408,14 @@ def _ranges(
     return run_damping_ranges(cases, region_table(boundaries), alphas, tol, jobs, shown)
 
 
-def _save(out: Path, request: RegionRequest, boundaries: list[Boundary], ranges: list[DampingRange]) -> None:
+def _save(
+    out: Path,
+    request: RegionRequest,
+    boundaries: list[Boundary],
+    ranges: list[DampingRange],
+    created: Path | None = None,
+) -> None:
     from study.stability.region import subject_text
-    from study.stability.region_figures import region_figures
     from study.stability.region_tables import RANGE_COLUMNS, damping_bounds, evaluations_table, region_table
 
     table = region_table(boundaries)
@@ -319,17 +448,12 @@ def _save(out: Path, request: RegionRequest, boundaries: list[Boundary], ranges:
     }
     _write(out / "region.json", json.dumps(summary, indent=2))
     _write(out / "region.csv", table.to_csv(index=False, float_format="%.6g"))  # before the figures
-    figures = region_figures(table, out, measured if ranges else None)
-    _write(
-        out / "figures.md",
-        "\n\n".join(f"![{f.path.stem}]({f.path.name})\n\n*{f.caption}*" for f in figures) + "\n",
-    )
+    drawn = _figures(out, table, measured if ranges else None)
     cols = ["axis", "damping_ns_per_m", "alpha_unstable", "alpha_min", "mass_kg", "time_constant_s", "status"]
     typer.echo(table[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
-    for axis, c in seed_comparison(table).items():
-        assert isinstance(c, dict)
-        typer.echo(
-            f"axis {axis}: every D stable from alpha = {_g(c['every_d_stable_above_alpha'])} (000: 0.25); "
-            f"no D stable below alpha = {_g(c['no_d_stable_below_alpha'])} (000: about 0.1)"
-        )
-    typer.echo(f"wrote {out}/region.csv, evaluations.csv, bounds.csv, region.json, figures.md and 3 figures")
+    for line in comparison_lines(table):
+        typer.echo(line)
+    typer.echo(
+        f"wrote {out}/region.csv, evaluations.csv, bounds.csv, region.json, figures.md{drawn}"
+        f"{created_words(created)}"
+    )

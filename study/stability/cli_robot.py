@@ -7,6 +7,7 @@ the group). ``robot`` prints M_r and K_r per axis (001 Section 4, `study.stabili
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -15,6 +16,16 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 
+from study.stability.checkpoint import Checkpoint, fingerprint_hash
+from study.stability.cli_options import (
+    DelayMinOption,
+    DelayOption,
+    DelayRangeOption,
+    created_words,
+    delay_error,
+    missing_folders,
+    output_error,
+)
 from study.stability.flexibility import (
     AXES,
     LINK_MODELS,
@@ -27,18 +38,29 @@ from study.stability.flexibility import (
 
 app = typer.Typer(rich_markup_mode=None)
 
-DelayOption = Annotated[str, typer.Option("--delay", help="pade1 | padeN | exact")]
-DelayMinOption = Annotated[
-    float | None, typer.Option("--delay-min-s", help="Hold for every delay in [this, --delay-s] s")
-]
-DelayRangeOption = Annotated[
-    bool, typer.Option("--delay-range", help="Hold for the subjects' delays (shortest..longest)")
-]
-
 
 def _fail(message: str) -> None:
     typer.echo(f"error: {message}", err=True)
     raise typer.Exit(2)
+
+
+def _chart_checkpoint(out: Path, request: dict[str, Any]) -> Checkpoint:
+    """OUT/chart-partial-<hash of the request>/: a chart's rows and dampings as they finish (a
+    stopped chart run again with the same options resumes from it; removed when it is written)."""
+    folder = out / f"chart-partial-{fingerprint_hash(request)}"
+    existed = folder.is_dir()
+    kept = Checkpoint.open(folder, request)
+    if existed and len(kept):
+        typer.echo(f"resuming: the results of an earlier run of this chart in {folder} are reused", err=True)
+    return kept
+
+
+def _check_out(out: Path) -> Path | None:
+    """Exit 2 unless ``--out`` can be a folder; the folder writing it will create (None: exists)."""
+    message = output_error(out, "--out", folder=True)
+    if message is not None:
+        _fail(message)
+    return missing_folders(out, folder=True)
 
 
 def _floats(text: str, option: str, count: int | None = None) -> list[float]:
@@ -137,10 +159,9 @@ def _settings(
     from study.stability.tables import DesignSettings
 
     tau = default_delay_s if delay_s is None else delay_s
-    if not (math.isfinite(tau) and tau > 0.0):
-        _fail(f"--delay-s must be a number > 0 s, got {tau!r}")
-    if delay_min_s is not None and not (math.isfinite(delay_min_s) and 0.0 < delay_min_s <= tau):
-        _fail(f"--delay-min-s must be a number in (0, {tau:g}] s (the delay), got {delay_min_s!r}")
+    message = delay_error(delay, tau, delay_min_s)
+    if message is not None:
+        _fail(message)
     return DesignSettings(
         delay_s=tau,
         delay=delay,
@@ -215,6 +236,7 @@ def gains_command(
     from study.stability.posture_sector import DEFAULT_HALF_RANGE_M
     from study.stability.tables import write_gain_table
 
+    created = _check_out(out)
     mass_list = _floats(masses, "--masses")
     if not mass_list or min(mass_list) <= 0.0:
         _fail(f"--masses takes masses > 0 kg, got {masses!r}")
@@ -252,7 +274,7 @@ def gains_command(
         return
     csv, md = write_gain_table(table, out, caption)
     typer.echo(md.read_text())
-    typer.echo(f"wrote {csv} and {md}")
+    typer.echo(f"wrote {csv} and {md}{created_words(created)}")
 
 
 def _tau_words(settings: Any) -> str:
@@ -381,6 +403,7 @@ def chart_command(
     from study.stability.posture_sector import cohort_path_sector
     from study.stability.tables import AxisSector, ChartGrid, chart_caption, damping_chart, write_chart
 
+    created = _check_out(out)
     if axis not in ("x", "y"):
         _fail(f"--axis must be one of x, y, got {axis!r}")
     if not (math.isfinite(mass_kg) and mass_kg > 0.0):
@@ -408,6 +431,12 @@ def chart_command(
         if delay_range and delay_min_s is not None:
             _fail("give --delay-range (the subjects' delays) or --delay-min-s, not both")
         settings = _settings(delay_s, delay, link_model, rigid, tau_default, shortest)
+        request = {
+            "robot": robot, "mass_kg": mass_kg, "axis": axis, "sector": dataclasses.asdict(axis_sector),
+            "settings": dataclasses.asdict(settings), "grid": dataclasses.asdict(grid), "seed": seed,
+            "exact": exact,
+        }  # fmt: skip
+        kept = _chart_checkpoint(out, request)
         result = damping_chart(
             robot,
             mass_kg,
@@ -418,16 +447,19 @@ def chart_command(
             np.random.default_rng(seed),
             jobs=jobs,
             exact=exact,
+            checkpoint=kept.folder,
         )
     except StabilityDesignError as exc:
         _fail(str(exc))
         return
     csv, png = write_chart(result, out)
+    kept.remove()
     d = result.frame["min_damping_ns_per_m"]
     typer.echo(chart_caption(result))
     typer.echo(
         f"D_{axis}: {d.min():.1f} .. {d.max():.1f} N s/m over {int(result.frame['reachable'].sum())} "
         f"reachable points of {len(result.frame)}; {result.elapsed_s:.1f} s "
         f"(kinematics {result.timings_s['kinematics_s']:.1f} s, jobs {jobs})"
+        + (f"; {result.reused_results} results reused from {kept.folder}" if result.reused_results else "")
     )
-    typer.echo(f"wrote {csv} and {png}")
+    typer.echo(f"wrote {csv} and {png}{created_words(created)}")

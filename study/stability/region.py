@@ -34,7 +34,7 @@ import itertools
 import math
 import time
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from functools import partial
 from pathlib import Path
 from typing import Any, Literal, TypeVar
@@ -162,6 +162,8 @@ class ProbeCase:
         inertia: The robot's Lambda(q0) (`probe_inertia`).
         hardware_off: Effects of `EFFECTS` switched off.
         subject: The shaking operator (None: the default `SubjectParams`).
+        checkpoint: Folder each probe trial's verdict is kept in as it finishes, and reused from
+            (`study.stability.checkpoint`; None: nothing kept).
     """
 
     protocol: Protocol
@@ -171,6 +173,7 @@ class ProbeCase:
     inertia: Inertia
     hardware_off: tuple[str, ...] = ()
     subject: SubjectParams | None = None
+    checkpoint: Path | None = None
 
     def condition(self, alpha: float) -> Condition:
         """The controller of one evaluation at inertia scale ``alpha``."""
@@ -218,6 +221,7 @@ class Evaluation:
         mass_kg: Desired mass along the shaken axis.
         peak_vibration_index: Largest vibration index of the trial.
         unstable_t_s: When the trial was stopped (NaN: stable).
+        wall_s: Wall time of the trial [s] (when it ran, also if its verdict is reused).
     """
 
     alpha: float
@@ -228,19 +232,44 @@ class Evaluation:
     mass_kg: float
     peak_vibration_index: float
     unstable_t_s: float
+    wall_s: float = math.nan
+
+
+def evaluation_key(axis: str, damping_ns_per_m: float, alpha: float) -> str:
+    """The name a probe trial's verdict is kept under in a checkpoint."""
+    return f"{axis}-d{damping_ns_per_m:.9g}-a{alpha:.9g}"
 
 
 def evaluate(case: ProbeCase, alpha: float, damping_ns_per_m: float | None = None) -> Evaluation:
-    """Run the probe trial of ``case`` at ``alpha`` (and ``damping_ns_per_m``, default the case's)."""
+    """Run the probe trial of ``case`` at ``alpha`` (and ``damping_ns_per_m``, default the case's),
+    or reuse its verdict from ``case.checkpoint``; a new verdict is kept there before returning.
+
+    Raises:
+        RegionError: The trial failed (status ``failed``: an exception in the simulation, not a
+            vibration); nothing about stability can be read from it, so the search stops.
+    """
     if damping_ns_per_m is not None:
         case = replace(case, damping_ns_per_m=damping_ns_per_m)
+    from study.stability.checkpoint import Checkpoint
+
+    store = Checkpoint(case.checkpoint) if case.checkpoint is not None else None
+    key = evaluation_key(case.axis, case.damping_ns_per_m, alpha)
+    kept = store.get(key) if store is not None else None
+    if kept is not None:
+        return Evaluation(**kept)
+    start = time.perf_counter()
     row = run_trial(case.spec(alpha)).row
+    if row["status"] == "failed":
+        raise RegionError(
+            f"the probe trial of axis {case.axis}, D {case.damping_ns_per_m:g} N s/m, alpha {alpha:g} "
+            f"failed ({row['reason']}): a fault of the simulation, not a vibration; the search stops"
+        )
 
     def num(key: str) -> float:
         value = row.get(key, math.nan)
         return float(value) if isinstance(value, int | float) else math.nan
 
-    return Evaluation(
+    result = Evaluation(
         alpha=alpha,
         damping_ns_per_m=case.damping_ns_per_m,
         stable=row["status"] == "completed",
@@ -249,7 +278,11 @@ def evaluate(case: ProbeCase, alpha: float, damping_ns_per_m: float | None = Non
         mass_kg=num("mass_kg"),
         peak_vibration_index=num("peak_vibration_index"),
         unstable_t_s=num("unstable_t_s"),
+        wall_s=time.perf_counter() - start,
     )
+    if store is not None:
+        store.put(key, asdict(result))
+    return result
 
 
 @dataclass(frozen=True)
@@ -260,7 +293,8 @@ class Boundary:
         case: What was probed.
         bisection: The bracket (largest unstable, smallest stable alpha).
         evaluations: Every probe trial, in order.
-        wall_s: Wall time of the search.
+        wall_s: Wall time of the search: the sum of its trials' (also of those reused from a
+            checkpoint, so a resumed search reports what it cost).
     """
 
     case: ProbeCase
@@ -331,8 +365,8 @@ def subject_with(settings: Sequence[str]) -> SubjectParams | None:
 def find_boundary(
     case: ProbeCase, alpha_lo: float = 0.01, alpha_hi: float = 1.0, tol: float = 0.01
 ) -> Boundary:
-    """Smallest stable alpha in [alpha_lo, alpha_hi] of one (damping, axis), by bisection."""
-    start = time.perf_counter()
+    """Smallest stable alpha in [alpha_lo, alpha_hi] of one (damping, axis), by bisection (the
+    verdicts kept in ``case.checkpoint`` replayed: the bisection is deterministic)."""
     runs: list[Evaluation] = []
 
     def stable(alpha: float) -> bool:
@@ -340,7 +374,7 @@ def find_boundary(
         return runs[-1].stable
 
     bis = bisect_threshold(stable, alpha_lo, alpha_hi, tol)
-    return Boundary(case, bis, tuple(runs), time.perf_counter() - start)
+    return Boundary(case, bis, tuple(runs), float(sum(e.wall_s for e in runs)))
 
 
 def _find(item: tuple[ProbeCase, float, float, float]) -> Boundary:
@@ -408,8 +442,24 @@ class RegionRequest:
             )
         return proto
 
-    def cases(self) -> list[ProbeCase]:
-        """One `ProbeCase` per (axis, damping), axis by axis."""
+    def fingerprint(self) -> dict[str, object]:
+        """What a probe trial's verdict depends on besides (axis, D, alpha): the protocol file's
+        content, the overrides, posture, mass mode, effects off and operator (a checkpoint is
+        reused only for the same; the dampings, tolerance and alpha range only choose trials)."""
+        from study.stability.checkpoint import file_hash
+
+        return {
+            "protocol": str(self.protocol_path),
+            "protocol_sha256": file_hash(self.protocol_path),
+            "overrides": list(self.overrides),
+            "q0_deg": None if self.q0_deg is None else list(self.q0_deg),
+            "mass_mode": self.mass_mode,
+            "hardware_off": list(self.hardware_off),
+            "subject": None if self.subject is None else asdict(self.subject),
+        }
+
+    def cases(self, checkpoint: Path | None = None) -> list[ProbeCase]:
+        """One `ProbeCase` per (axis, damping), axis by axis (keeping verdicts in ``checkpoint``)."""
         self.check()
         out: list[ProbeCase] = []
         for axis in self.axes:
@@ -418,21 +468,33 @@ class RegionRequest:
             for d in self.dampings_ns_per_m:
                 out.append(
                     ProbeCase(
-                        proto, axis, float(d), self.mass_mode, inertia, tuple(self.hardware_off), self.subject
+                        proto,
+                        axis,
+                        float(d),
+                        self.mass_mode,
+                        inertia,
+                        tuple(self.hardware_off),
+                        self.subject,
+                        checkpoint,
                     )
                 )
         return out
 
 
 def run_region(
-    request: RegionRequest, jobs: int = 1, progress: Callable[[Boundary], None] | None = None
+    request: RegionRequest,
+    jobs: int = 1,
+    progress: Callable[[Boundary], None] | None = None,
+    checkpoint: Path | None = None,
 ) -> list[Boundary]:
     """The boundary of every (axis, damping) of ``request``, in the request's order.
 
     With ``jobs > 1`` each (axis, damping) search runs in a worker of `study.pool`; a search
-    whose worker dies twice raises RuntimeError naming it.
+    whose worker dies twice raises RuntimeError naming it. With ``checkpoint`` (a folder opened
+    by `study.stability.checkpoint.Checkpoint.open` for ``request.fingerprint()``) every probe
+    trial's verdict is kept as it finishes and reused when the request runs again.
     """
-    items = [(c, request.alpha_lo, request.alpha_hi, request.tol) for c in request.cases()]
+    items = [(c, request.alpha_lo, request.alpha_hi, request.tol) for c in request.cases(checkpoint)]
     found: dict[int, Boundary] = {}
     for i, b in _run(_find, items, jobs):
         found[i] = b

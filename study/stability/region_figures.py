@@ -195,8 +195,35 @@ def figure_9(table: pd.DataFrame, out: Path) -> Figure:
     return Figure(path, caption)
 
 
+MIN_DAMPINGS = 2
+"""Figs. 2, 3 and 9 draw a boundary over D: they need at least this many measured dampings."""
+
+
+def skipped_reason(table: pd.DataFrame) -> str | None:
+    """Why Figs. 2, 3 and 9 cannot be drawn honestly from ``table`` (None: they can).
+
+    With fewer than `MIN_DAMPINGS` dampings on an axis there is no curve over D: Fig. 2's range
+    of allowed D would be one point stretched into a band, Figs. 3 and 9 a frontier of one point.
+    """
+    few = {
+        str(a): int(t["damping_ns_per_m"].nunique())
+        for a, t in table.groupby("axis")
+        if t["damping_ns_per_m"].nunique() < MIN_DAMPINGS
+    }
+    if not few:
+        return None
+    where = ", ".join(f"axis {a}: {n} damping" + ("" if n == 1 else "s") for a, n in few.items())
+    return (
+        f"Figs. 2, 3 and 9 not drawn: they show a boundary over the damping D and need at least "
+        f"{MIN_DAMPINGS} dampings per axis ({where}); region.csv holds each measured bracket"
+    )
+
+
 def region_figures(table: pd.DataFrame, out: Path, ranges: pd.DataFrame | None = None) -> list[Figure]:
-    """Figs. 2, 3 and 9 of a region table (and the D bisections, if any) into ``out``."""
+    """Figs. 2, 3 and 9 of a region table (and the D bisections, if any) into ``out``; none
+    when `skipped_reason` says they cannot be drawn."""
+    if skipped_reason(table) is not None:
+        return []
     return [figure_2(table, out, ranges), figure_3(table, out), figure_9(table, out)]
 
 

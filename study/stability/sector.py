@@ -122,6 +122,36 @@ def arm_sector(
     )
 
 
+def check_arm_sector(model: StiffnessDelayModel, sector: Sector) -> Sector:
+    """``sector`` of ``model`` if it is a sector the circle criterion can use, 0 < alpha < beta.
+
+    Raises:
+        StabilityDesignError (key ``arm``): a < 0 (co-contraction can only add stiffness, eq. (2)
+            of 001), alpha <= 0 (the stiffness K_h is not positive everywhere on the range), or
+            alpha = beta (a constant stiffness: no sector of positive width).
+    """
+    allowed = (
+        "allowed: a >= 0 and K_h(x, 0) = b1 x^2 + b2 x + b3 > 0 for every x of the range, "
+        "not constant (0 < alpha < beta)"
+    )
+    if not model.a_n_per_m >= 0.0:
+        raise StabilityDesignError(
+            f"a = {model.a_n_per_m:g} N/m: co-contraction only adds stiffness; {allowed}", key="arm"
+        )
+    if not sector.alpha_n_per_m > 0.0:
+        raise StabilityDesignError(
+            f"K_h = b1 x^2 + b2 x + b3 falls to alpha = {sector.alpha_n_per_m:.4g} N/m at x = "
+            f"{sector.alpha_at_x_m:.4g} m of the range [{sector.x_min_m:g}, {sector.x_max_m:g}] m; "
+            f"{allowed}",
+            key="arm",
+        )
+    if not sector.alpha_n_per_m < sector.beta_n_per_m:
+        raise StabilityDesignError(
+            f"alpha = beta = {sector.alpha_n_per_m:.4g} N/m (a constant stiffness); {allowed}", key="arm"
+        )
+    return sector
+
+
 def subject_sector(params: SubjectParams, x_min_m: float, x_max_m: float, axis: str = "par") -> Sector:
     """The sector of one subject's arm along principal axis ``axis`` (par, lat, vert), with the
     clipping and floor the simulated arm uses; tau = the subject's involuntary delay."""

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -39,6 +39,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from study.robots import smartsix
+from study.stability.checkpoint import Checkpoint, KeptResults
 from study.stability.circle import min_damping
 from study.stability.errors import StabilityDesignError
 from study.stability.flexibility import AXES, LinkModel, RobotDesignModel
@@ -422,20 +423,54 @@ def _damping_task(task: _DampingTask) -> tuple[float, float]:
     return d, w
 
 
-def _map(fn: Callable[[Any], Any], items: list[Any], jobs: int) -> list[Any]:
-    """fn over items, in order; in a process pool when jobs > 1."""
+def _imap(fn: Callable[[Any], Any], items: list[Any], jobs: int) -> Iterator[tuple[int, Any]]:
+    """(index, fn(item)) as the items finish; in a process pool when jobs > 1."""
     if jobs <= 1 or len(items) <= 1:
-        return [fn(it) for it in items]
+        for i, it in enumerate(items):
+            yield i, fn(it)
+        return
     from study.pool import Retrying, WorkerDied, run_in_pool
 
-    results: dict[int, Any] = {}
-    for _, res in run_in_pool(_indexed_call, [(fn, i, it) for i, it in enumerate(items)], jobs):
-        if isinstance(res, WorkerDied):
-            raise RuntimeError(f"chart worker died: {res.reason}")
-        if isinstance(res, Retrying):
-            continue
-        results[res[0]] = res[1]
-    return [results[i] for i in range(len(items))]
+    done = run_in_pool(_indexed_call, [(fn, i, it) for i, it in enumerate(items)], jobs)
+    try:
+        for _, res in done:
+            if isinstance(res, WorkerDied):
+                raise RuntimeError(f"chart worker died: {res.reason}")
+            if isinstance(res, Retrying):
+                continue
+            yield res[0], res[1]
+    finally:
+        done.close()
+
+
+@dataclass
+class _ChartMaps:
+    """The chart's two pure computations, each result kept in a checkpoint as it finishes (and
+    reused from it): a grid row's M_r, K_r (keyed by its x) and a minimum damping (keyed by
+    M_r, K_r; M, the sector and the settings are the checkpoint's request)."""
+
+    kept: KeptResults
+    jobs: int
+
+    def rows(self, tasks: list[_RowTask]) -> list[FloatArray]:
+        return self.kept.map(
+            "rows",
+            lambda items: _imap(_row_flexibility, items, self.jobs),
+            tasks,
+            [repr(t.x_m) for t in tasks],
+            encode=lambda a: a.tolist(),
+            decode=lambda v: np.array(v, dtype=float),
+        )
+
+    def dampings(self, tasks: list[_DampingTask]) -> list[tuple[float, float]]:
+        return self.kept.map(
+            "damp",
+            lambda items: _imap(_damping_task, items, self.jobs),
+            tasks,
+            [f"{t.robot_mass_kg!r},{t.robot_stiffness_n_per_m!r}" for t in tasks],
+            encode=list,
+            decode=tuple,
+        )
 
 
 def _indexed_call(item: tuple[Callable[[Any], Any], int, Any]) -> tuple[int, Any]:
@@ -456,6 +491,7 @@ class ChartResult:
         check_max_rel_error: Largest relative error of the interpolated points on the check sample.
         check_points: Size of that sample.
         elapsed_s: Wall time of the computation.
+        reused_results: Rows and minimum dampings taken from the checkpoint of an earlier run.
     """
 
     frame: pd.DataFrame
@@ -469,6 +505,7 @@ class ChartResult:
     check_points: int = 0
     elapsed_s: float = math.nan
     timings_s: dict[str, float] = field(default_factory=dict)
+    reused_results: int = 0
 
 
 def damping_chart(
@@ -483,6 +520,7 @@ def damping_chart(
     lattice_n: int = 9,
     check_points: int = 40,
     exact: bool = False,
+    checkpoint: Path | None = None,
 ) -> ChartResult:
     """Minimum damping along ``axis`` over ``grid`` (001 Fig. 29); see the module docstring.
 
@@ -498,6 +536,9 @@ def damping_chart(
         lattice_n: Lattice nodes per side in (M_r, K_r).
         check_points: Interpolated points recomputed exactly to measure the interpolation error.
         exact: Compute every point exactly (no lattice).
+        checkpoint: Folder of a `study.stability.checkpoint.Checkpoint` opened for this chart's
+            request: every row and minimum damping is kept there as it finishes and reused from
+            it (a killed chart run again computes only the rest; None: nothing kept).
     """
     if axis not in ("x", "y"):
         raise StabilityDesignError(f"chart axis must be x or y, got {axis!r}", key="axis")
@@ -508,7 +549,8 @@ def damping_chart(
     tasks = [
         _RowTask(robot, float(x), tuple(float(y) for y in ys), grid.z_m, settings.link_model) for x in xs
     ]
-    rows = _map(_row_flexibility, tasks, jobs)
+    maps = _ChartMaps(KeptResults(Checkpoint(checkpoint) if checkpoint is not None else None), jobs)
+    rows = maps.rows(tasks)
     flex = np.stack(rows)  # (n_x, n_y, 6)
     timings["kinematics_s"] = time.perf_counter() - t0
     X, Y = np.meshgrid(xs, ys, indexing="ij")
@@ -525,27 +567,25 @@ def damping_chart(
     if exact or not settings.flexible:
         idx = np.flatnonzero(ok)
         if not settings.flexible:  # one value for the whole chart
-            d0, _ = _damping_task(_DampingTask(mass_kg, sector, settings, math.nan, math.nan))
+            ((d0, _),) = maps.dampings([_DampingTask(mass_kg, sector, settings, math.nan, math.nan)])
             d[idx] = d0
         else:
-            out = _map(
-                _damping_task,
-                [_DampingTask(mass_kg, sector, settings, float(m_r[i]), float(k_r[i])) for i in idx],
-                jobs,
+            out = maps.dampings(
+                [_DampingTask(mass_kg, sector, settings, float(m_r[i]), float(k_r[i])) for i in idx]
             )
             d[idx] = [o[0] for o in out]
         is_exact[idx] = True
     else:
-        lattice_nodes = _interpolate(d, is_exact, m_r, k_r, ok, mass_kg, sector, settings, jobs, lattice_n)
+        lattice_nodes = _interpolate(
+            d, is_exact, m_r, k_r, ok, mass_kg, sector, settings, maps.dampings, lattice_n
+        )
     timings["damping_s"] = time.perf_counter() - t1
     check_err, n_check = math.nan, 0
     interp = np.flatnonzero(ok & ~is_exact)
     if interp.size and check_points > 0:
         pick = rng.choice(interp, size=min(check_points, interp.size), replace=False)
-        out = _map(
-            _damping_task,
-            [_DampingTask(mass_kg, sector, settings, float(m_r[i]), float(k_r[i])) for i in pick],
-            jobs,
+        out = maps.dampings(
+            [_DampingTask(mass_kg, sector, settings, float(m_r[i]), float(k_r[i])) for i in pick]
         )
         truth = np.array([o[0] for o in out])
         check_err = float(np.nanmax(np.abs(d[pick] / truth - 1.0)))
@@ -575,6 +615,7 @@ def damping_chart(
         check_points=n_check,
         elapsed_s=time.perf_counter() - t0,
         timings_s=timings,
+        reused_results=maps.kept.reused,
     )
 
 
@@ -587,7 +628,7 @@ def _interpolate(
     mass_kg: float,
     sector: AxisSector,
     settings: DesignSettings,
-    jobs: int,
+    dampings: Callable[[list[_DampingTask]], list[tuple[float, float]]],
     lattice_n: int,
 ) -> int:
     """Fill ``d`` (in place) by bilinear interpolation on an exact (M_r, K_r) lattice; points in
@@ -599,7 +640,7 @@ def _interpolate(
     gm = np.linspace(lo_m - pad_m, hi_m + pad_m, n)
     gk = np.linspace(lo_k - pad_k, hi_k + pad_k, n)
     nodes = [_DampingTask(mass_kg, sector, settings, float(a), float(b)) for a in gm for b in gk]
-    out = _map(_damping_task, nodes, jobs)
+    out = dampings(nodes)
     D = np.array([o[0] for o in out]).reshape(n, n)
     W = np.array([o[1] for o in out]).reshape(n, n)
     idx = np.flatnonzero(ok)
@@ -620,11 +661,7 @@ def _interpolate(
     branchy = ~np.isfinite(ratio) | (ratio > BRANCH_RATIO) | ~np.isfinite(corners_d).all(axis=0)
     redo = idx[branchy]
     if redo.size:
-        res = _map(
-            _damping_task,
-            [_DampingTask(mass_kg, sector, settings, float(m_r[i]), float(k_r[i])) for i in redo],
-            jobs,
-        )
+        res = dampings([_DampingTask(mass_kg, sector, settings, float(m_r[i]), float(k_r[i])) for i in redo])
         d[redo] = [r[0] for r in res]
         is_exact[redo] = True
     return n * n
