@@ -122,6 +122,10 @@ def _reference_step(model: object, params: ImpedanceParams, q: np.ndarray, dq: n
     Wm = np.linalg.solve(M, J.T)
     L = np.linalg.inv(J @ Wm)  # away from singularities: no damping
     JdynT = (Wm @ L).T
+    # the null-space projector on the inertia the torque accelerates: link side + drive
+    Ma = M + np.diag(model.desc.drive_inertia) if params.projector_drive_inertia else M  # type: ignore[attr-defined]
+    Wa = np.linalg.solve(Ma, J.T)
+    JdynT_ns = (Wa @ np.linalg.inv(J @ Wa)).T
     xd = J @ dq
     if params.null_space == "dci":
         dMW = model.inertia_derivative_products(q, Wm)  # type: ignore[attr-defined]
@@ -148,7 +152,7 @@ def _reference_step(model: object, params: ImpedanceParams, q: np.ndarray, dq: n
     damping, mass = params.law.evaluate(xd)
     acc = jacobian_dot_times_dq(H, dq) + (damping * xd - f_hat) / mass
     w = u - params.null_space_damping_nms_per_rad * dq
-    tau = -J.T @ (L @ acc) + t.nle - tau_ext + w - J.T @ (JdynT @ w)
+    tau = -J.T @ (L @ acc) + t.nle - tau_ext + w - J.T @ (JdynT_ns @ w)
     return tau, f_hat
 
 
@@ -184,3 +188,72 @@ def test_fused_step_matches_numpy_pinocchio_reference(
         np.testing.assert_allclose(out.command, tau, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(out.force_estimate_n, f_hat, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(ctrl.observer.r, r, rtol=1e-9, atol=1e-10)
+
+
+@pytest.mark.parametrize("inertial_set", ["gaz2014", "ficuciello2015"])
+def test_projector_with_drive_inertia_keeps_null_space_torque_off_the_tool(inertial_set: str) -> None:
+    """With `projector_drive_inertia` the null-space torque accelerates no tool coordinate of an
+    arm whose joints carry M(q) + diag(B / (1 + k_T)) (the drive inertia below the joint
+    resonances, docs/robots.md); the link-side projector does (the pen's loops on the matched arm)."""
+    from study.control.impedance import ImpedanceController
+    from study.robots import lwr4
+    from study.robots.model import ControlModel
+    from study.robots.plant import Sensors
+
+    desc = lwr4.description(inertial_set=inertial_set)
+    model = ControlModel(desc)
+    q = np.deg2rad(lwr4.QI_DEG)
+    z = np.zeros(7)
+    hw = lwr4.default_hardware()
+    drive = np.asarray(hw.motor_inertia_kgm2) / (1.0 + hw.torque_loop_gain)  # from the hardware
+    np.testing.assert_allclose(desc.drive_inertia, drive, rtol=1e-12)
+    terms = model.update(q, z)
+    Ma = terms.M + np.diag(drive)
+
+    def null_torque(on: bool) -> np.ndarray:
+        out = []
+        for task in ("dci", "none"):
+            law = ImpedanceLaw(damping_ns_per_m=(DAMPING,) * 3, mass_kg=(MASS,) * 3)
+            params = ImpedanceParams(law=law, force_source="ideal", null_space=task,  # type: ignore[arg-type]
+                                     projector_drive_inertia=on)  # fmt: skip
+            ctrl = ImpedanceController(model, params, 0.001, np.random.default_rng(0))
+            sensors = Sensors(0.0, q, z, z, np.zeros(6), np.zeros(3))
+            ctrl.reset(sensors)
+            out.append(np.array(ctrl.step(sensors).command))
+        return out[0] - out[1]  # the DCI's (saturated, 2 N m) null-space torque
+
+    for on in (True, False):
+        dtau = null_torque(on)
+        assert np.linalg.norm(dtau) > 1.0
+        acc = terms.J @ np.linalg.solve(Ma, dtau)
+        if on:
+            assert np.linalg.norm(acc) < 1e-9 * np.linalg.norm(np.linalg.solve(Ma, dtau))
+        else:  # the link-side projector: no tool acceleration on M alone, some on M + drive
+            link_acc = terms.J @ np.linalg.solve(terms.M, dtau)
+            assert np.linalg.norm(link_acc) < 1e-9 * np.linalg.norm(np.linalg.solve(terms.M, dtau))
+            assert np.linalg.norm(acc) > 0.1  # m/s^2
+            print(inertial_set, "link-side projector: tool acceleration", np.linalg.norm(acc), "m/s^2")
+
+
+@pytest.mark.parametrize("on", [True, False])
+def test_fused_step_with_drive_projector_matches_reference(lwr4_desc: RobotDescription, on: bool) -> None:
+    """The numba step with the drive-inertia projector = the numpy/Pinocchio control law."""
+    from study.control.impedance import ImpedanceController
+    from study.robots.model import ControlModel
+    from study.robots.plant import Sensors
+
+    law = ImpedanceLaw(damping_ns_per_m=(DAMPING,) * 3, mass_kg=(MASS,) * 3)
+    params = ImpedanceParams(law=law, force_source="residual", null_space="dci", projector_drive_inertia=on)
+    model = ControlModel(lwr4_desc)
+    ctrl = ImpedanceController(model, params, 0.001, np.random.default_rng(0))
+    rng = np.random.default_rng(1)
+    q, dq = Q_OTHER.copy(), rng.normal(0.0, 0.3, 7)
+    ctrl.reset(Sensors(0.0, q, dq, np.zeros(7), np.zeros(6), np.zeros(3)))
+    r, integral, p0 = np.zeros(7), np.zeros(7), ctrl.observer.p0.copy()
+    for k in range(3):
+        q = q + 0.001 * dq
+        tau_meas, f = rng.normal(0.0, 5.0, 7), rng.normal(0.0, 3.0, 3)
+        out = ctrl.step(Sensors(0.001 * k, q, dq, tau_meas, np.zeros(6), f))
+        tau, f_hat = _reference_step(model, params, q, dq, tau_meas, f, r, integral, p0)
+        np.testing.assert_allclose(out.command, tau, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(out.force_estimate_n, f_hat, rtol=1e-9, atol=1e-9)

@@ -16,6 +16,15 @@ gradient, eq. (12), the negative DCI gradient, eq. (18), or zero; its norm is sa
 To it is added, unsaturated, the joint-limit term of `study.control.joint_limits` (the gradient of
 a potential that acts only within a margin of each limit, Liegeois 1977), so that near a limit it
 outweighs the secondary task; it goes through the same projector and exerts no force at the tool.
+
+The projector is dynamically consistent with the inertia the commanded torque accelerates: the
+link-side M(q) plus, on its diagonal, the drive inertia B / (1 + k_T) of each joint
+(`study.robots.description.Link.drive_inertia_kgm2`). Below the joint resonances the torque loop
+leaves that much of the rotor on the link, so a projector built on M alone lets the null-space
+torque accelerate the tool: on the seed-matched LWR4 at q_i by up to 2.2 m/s^2 per N m (0.9 on
+`gaz2014`), which made the DCI task draw loops (docs/acceptance.md). Lambda of eq. (9), the
+observer and the DCI keep the link-side M: the joint-torque sensor sits behind the drive, and
+seed 000's Lambda is the link-side one of the KUKA model (Gaz, Flacco, De Luca, ICRA 2014).
 """
 
 from __future__ import annotations
@@ -66,6 +75,10 @@ class ImpedanceParams:
         joint_limits: Joint-limit avoidance added to the null-space input (on by default: the
             DCI task alone drove the LWR4's joint 6 into its 120 deg limit in the writing task,
             see docs/acceptance.md).
+        projector_drive_inertia: Build the null-space projector on M(q) + diag(drive inertia)
+            rather than on the link-side M(q) alone. Off by default until the matched robot
+            becomes the default (docs/robots.md, "The drive inertia"): the rigid plant does not
+            yet carry the drive inertia, and on it the projector must stay on M(q).
     """
 
     law: ImpedanceLaw = field(default_factory=ImpedanceLaw)
@@ -79,6 +92,7 @@ class ImpedanceParams:
     null_space_torque_max_nm: float = 2.0
     singular_threshold_per_kg: float = 0.02
     joint_limits: JointLimitAvoidance = field(default_factory=JointLimitAvoidance)
+    projector_drive_inertia: bool = False
 
     def __post_init__(self) -> None:
         if self.force_source not in ("residual", "sensor", "ideal"):
@@ -209,6 +223,7 @@ def _observer_and_torque(
     J: FloatArray,
     L: FloatArray,
     JdynT: FloatArray,
+    JdynT_ns: FloatArray,
     jdot_dq: FloatArray,
     xd: FloatArray,
     nle: FloatArray,
@@ -232,7 +247,8 @@ def _observer_and_torque(
     """Observer, force estimate, laws, null-space saturation and torque of eq. (6)-(10), fused.
 
     The secondary-task input u is saturated in norm at ``u_max``, then the joint-limit torque
-    ``u_jl`` is added (not saturated: near a limit it must win over the secondary task)."""
+    ``u_jl`` is added (not saturated: near a limit it must win over the secondary task). JdynT
+    maps the residual to the force estimate; JdynT_ns builds the null-space projector."""
     n = dq.shape[0]
     f_hat = np.zeros(3)
     tau_ext_hat = np.empty(n)
@@ -255,7 +271,7 @@ def _observer_and_torque(
     if norm > u_max:
         u = u * (u_max / norm)
     u = u + u_jl
-    tau = impedance_torque(J, L, JdynT, jdot_dq, xd, f_hat, damping, mass, nle, tau_ext_hat, u, k_d, dq)
+    tau = impedance_torque(J, L, JdynT_ns, jdot_dq, xd, f_hat, damping, mass, nle, tau_ext_hat, u, k_d, dq)
     return tau, f_hat, damping, mass
 
 
@@ -269,16 +285,23 @@ _OUT_EXTRA = 14  # f_hat, damping, mass (3 each), omega, m, reference (3, nan)
 def _control_step(
     tab: FloatArray, par: FloatArray, law: FloatArray, q: FloatArray, dq: FloatArray,
     tau_meas: FloatArray, f_meas: FloatArray, obs_r: FloatArray, obs_integral: FloatArray,
-    obs_p0: FloatArray, jl_bounds: FloatArray, out: FloatArray,
+    obs_p0: FloatArray, jl_bounds: FloatArray, drive: FloatArray, out: FloatArray,
 ) -> None:  # fmt: skip
     """One control step in one call: model pass, operational terms, null-space input (secondary
     task and joint-limit term), observer and torque of eq. (6)-(18). Writes [tau (n), f_hat,
     damping, mass (3 each), omega, m, reference (3, left nan)] into ``out``; the observer state
-    is updated in place."""
+    is updated in place. ``drive`` (n,) is added to the diagonal of M for the null-space
+    projector only; Lambda, the DCI and the observer keep the link-side M."""
     n = q.shape[0]
     M, nle, g, CT_dq, J6, bodies = model_pass(tab, q, dq)
     J = J6[:3].copy()
     Wm, L, JdynT = operational_terms(M, J, par[_THRESHOLD])
+    JdynT_ns = JdynT
+    if np.any(drive > 0.0):  # the projector on the inertia the commanded torque accelerates
+        Ma = M.copy()
+        for i in range(n):
+            Ma[i, i] += drive[i]
+        JdynT_ns = operational_terms(Ma, J, par[_THRESHOLD])[2]
     H = jacobian_derivative(J6)
     xd = J @ dq
     jdot_dq = jacobian_dot_times_dq(H, dq)
@@ -298,7 +321,7 @@ def _control_step(
         m = manipulability(J)
     u_jl = joint_limit_torque(q, jl_bounds, par[_JL_K]) if par[_JL_K] > 0.0 else np.zeros(n)
     tau, f_hat, damping, mass = _observer_and_torque(
-        par[_RESIDUAL] > 0.0, M, J, L, JdynT, jdot_dq, xd, nle, g, CT_dq, tau_meas, dq, f_meas,
+        par[_RESIDUAL] > 0.0, M, J, L, JdynT, JdynT_ns, jdot_dq, xd, nle, g, CT_dq, tau_meas, dq, f_meas,
         obs_r, obs_integral, obs_p0, par[_OBS_GAIN], par[_DT], law, par[_DAMPING_SCALE], u,
         par[_U_MAX], u_jl, par[_K_D],
     )  # fmt: skip
@@ -350,6 +373,7 @@ class ImpedanceController(Controller):
             dtype=np.float64,
         )  # fmt: skip
         self._jl_bounds = jl.bounds(model.desc.q_min, model.desc.q_max)
+        self._drive = model.desc.drive_inertia if params.projector_drive_inertia else np.zeros(n)
 
     def reset(self, sensors: Sensors) -> None:
         terms = self.model.update(sensors.q, sensors.dq)
@@ -379,7 +403,7 @@ class ImpedanceController(Controller):
         par[_DAMPING_SCALE] = self.damping_scale
         _control_step(
             self.model.table, par, self._law, sensors.q, sensors.dq, sensors.tau_meas, f_meas,
-            obs.r, obs.integral, obs.p0, self._jl_bounds, out,
+            obs.r, obs.integral, obs.p0, self._jl_bounds, self._drive, out,
         )  # fmt: skip
         output.dci, output.manipulability = out[-5:-3].tolist()
         return output

@@ -41,6 +41,12 @@ class Link:
             a rigid link. For a cantilever of length L, 3 E I / L gives the tip deflection of the
             Euler-Bernoulli beam under a tip force (seed 001, Section 4).
         bending_damping_nms_per_rad: Structural damping of those hinges.
+        drive_inertia_kgm2: Rotor inertia of the joint's drive as the link feels it below the
+            transmission's resonance: the reflected rotor inertia B = N^2 J_m divided by
+            1 + k_T when a joint-torque loop of gain k_T drives the motor (Albu-Schaeffer, Ott,
+            Hirzinger, IJRR 2007). Not part of the link-side M(q) (what the KUKA's FRI model
+            and seed 000's Lambda describe, Gaz et al. ICRA 2014), but accelerated by every
+            commanded joint torque; the impedance controller's null-space projector includes it.
     """
 
     name: str
@@ -58,6 +64,7 @@ class Link:
     radius_m: float = 0.06
     bending_stiffness_nm_per_rad: float = 0.0
     bending_damping_nms_per_rad: float = 0.0
+    drive_inertia_kgm2: float = 0.0
 
     def inertia_matrix(self) -> FloatArray:
         xx, yy, zz, xy, xz, yz = self.inertia_kgm2
@@ -126,6 +133,11 @@ class RobotDescription:
     @property
     def velocity_max(self) -> FloatArray:
         return np.array([link.velocity_max_rad_s for link in self.links])
+
+    @property
+    def drive_inertia(self) -> FloatArray:
+        """`Link.drive_inertia_kgm2` of every joint, (n,)."""
+        return np.array([link.drive_inertia_kgm2 for link in self.links])
 
     @property
     def joint_names(self) -> list[str]:

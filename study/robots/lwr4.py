@@ -55,6 +55,11 @@ _DH = (
     (0.0, 0.0, -math.pi / 2),
     (0.0, 0.0, 0.0),
 )
+# Drive: rotor inertia reflected through the gear, B = N^2 J_m [kg m^2], and the gain of the
+# joint-torque loop around each motor (`default_hardware`); below the joint resonances the link
+# feels B / (1 + k_T) of it (`Link.drive_inertia_kgm2`).
+_MOTOR_INERTIA_KGM2 = (0.6, 0.6, 0.4, 0.4, 0.2, 0.08, 0.08)
+_TORQUE_LOOP_GAIN = 2.0
 _RADII = (0.07, 0.07, 0.065, 0.065, 0.06, 0.055, 0.045)
 FLANGE_M: Final = 0.078
 """Wrist centre (DH frame 7) to flange along the last joint axis [m]."""
@@ -164,6 +169,7 @@ def build(inertias: Sequence[LinkInertia], tool: Tool, source: str) -> RobotDesc
             torque_max_nm=_TORQUE_NM[i],
             velocity_max_rad_s=_SPEED_DEG_S[i] * _DEG,
             radius_m=_RADII[i],
+            drive_inertia_kgm2=_MOTOR_INERTIA_KGM2[i] / (1.0 + _TORQUE_LOOP_GAIN),
         )
         for i, ((d, a, alpha), (mass, com, inertia)) in enumerate(zip(_DH, inertias, strict=True))
     )
@@ -192,8 +198,8 @@ def default_hardware() -> HardwareEffects:
         elastic_joints=True,
         joint_stiffness_nm_per_rad=(15000.0, 15000.0, 10000.0, 10000.0, 8000.0, 5000.0, 5000.0),
         joint_damping_nms_per_rad=(8.0, 8.0, 5.0, 5.0, 3.0, 2.0, 2.0),
-        motor_inertia_kgm2=(0.6, 0.6, 0.4, 0.4, 0.2, 0.08, 0.08),
-        torque_loop_gain=2.0,
+        motor_inertia_kgm2=_MOTOR_INERTIA_KGM2,
+        torque_loop_gain=_TORQUE_LOOP_GAIN,
         viscous_nms_per_rad=(0.1, 0.1, 0.08, 0.08, 0.05, 0.03, 0.03),
         coulomb_nm=(0.15, 0.15, 0.1, 0.1, 0.06, 0.04, 0.04),
         torque_limits=True,
