@@ -13,9 +13,13 @@ The first four rows keep their order: `study.cli.bench` divides rows 2 and 3 by 
 
 from __future__ import annotations
 
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -274,3 +278,96 @@ def design_bench(chart_points: int = 10_000, jobs: int = 2) -> list[DesignRow]:
                   wall, geometry, "s", "< 30 s")
     )  # fmt: skip
     return rows
+
+
+# ------------------------------------------------------------------ whole trials (issue 13)
+WRITING_PROTOCOL = "writing-task.toml"
+FORCE_STEP_PROTOCOL = "force-step.toml"
+RAW_METRIC_NUMBERS = 11
+"""float64 numbers per step the task metrics read: t, the tool point, its velocity, the human's
+force and the vibration index (the floor of a log that keeps them at the control rate)."""
+
+
+def _protocols_dir() -> Path:
+    return Path(__file__).resolve().parent.parent / "protocols"
+
+
+def _saved_trial(file: str, overrides: list[str]) -> tuple[float, int, float]:
+    """The first measured trial of a protocol, run and saved as the runner does
+    (`study.runner._run_and_save`: the log and the files included) into a scratch folder: the
+    wall time [s], its steps and the bytes of its files per simulated second."""
+    from study.protocols import load_protocol
+    from study.runner import _run_and_save, resolve_cohort, sample_subjects, trials
+
+    proto = load_protocol(_protocols_dir() / file, overrides)
+    spec = next(s for s in trials(proto, sample_subjects(proto, resolve_cohort(proto))) if not s.training)
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.perf_counter()
+        row = _run_and_save((spec, tmp, False))
+        wall = time.perf_counter() - start
+        size = sum(p.stat().st_size for p in Path(tmp).iterdir())
+    sim_s = float(row["sim_duration_s"])  # type: ignore[arg-type]
+    return wall, int(row["steps"]), size / sim_s if sim_s > 0 else float("nan")  # type: ignore[call-overload]
+
+
+def _python_wall(args: list[str], repeats: int = 3) -> float:
+    """Median wall time [s] of ``python ARGS`` in a fresh process."""
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        subprocess.run([sys.executable, *args], check=True, capture_output=True)
+        times.append(time.perf_counter() - start)
+    return float(np.median(times))
+
+
+_STUDY = ["-c", "import sys; from study.cli import app; sys.argv[0] = 'study'; app()"]
+"""``python`` arguments that run the ``study`` command."""
+
+
+def trial_bench(study_wall: bool = False, writing_s: float = 12.0) -> list[DesignRow]:
+    """The targets of issue 13, each beside its floor measured in the same run: a writing trial
+    (synthetic subject, hardware effects, DCI, its log) per step end to end against the physics
+    + dynamics floor; a force-step trial end to end against the bench's full loop; the wall of
+    ``study run`` of a 1 s trial against starting Python with numpy, MuJoCo, Pinocchio and numba;
+    the writing trial's bytes per simulated second against the raw numbers the metrics read; with
+    ``study_wall``, the full writing-task study at --jobs 2 against its steps at the physics floor
+    on two cores (about a minute)."""
+    elastic_floor = _floor(False, 1000)
+    loop = _loop_cost(False, 2000, record=True)
+    one = ["subjects.n=1", "subjects.training_repetitions=0", "protocol.repetitions=1"]
+    wall, steps, bytes_per_s = _saved_trial(WRITING_PROTOCOL, [*one, f"protocol.duration_s={writing_s:g}"])
+    fs_wall, fs_steps, _ = _saved_trial(FORCE_STEP_PROTOCOL, ["protocol.duration_s=2"])
+    with tempfile.TemporaryDirectory() as tmp:
+        force_step = str(_protocols_dir() / FORCE_STEP_PROTOCOL)
+        run_walls = [
+            _python_wall(
+                [*_STUDY, "run", force_step, "--set", "protocol.duration_s=1", "--out", f"{tmp}/r{i}"], 1
+            )
+            for i in range(3)
+        ]
+    rows = [
+        DesignRow(f"writing trial end to end, {steps} steps, per step (floor: 4 x mj_step + computeAllTerms)",
+                  wall / max(steps, 1) * 1e6, elastic_floor, "us", "<= 60 us"),
+        DesignRow("force-step trial end to end, per step (floor: the bench's full loop, hardware effects)",
+                  fs_wall / max(fs_steps, 1) * 1e6, loop, "us", "<= 1.3 x"),
+        DesignRow("study run of a 1 s force-step trial, wall (floor: python with numpy, mujoco, pin, numba)",
+                  float(np.median(run_walls)), _python_wall(["-c", "import numpy, mujoco, pinocchio, numba"]),
+                  "s", "< 1.5 s"),
+        DesignRow("writing trial's files per simulated s, default [logging] (floor: 11 raw float64 at 1 kHz)",
+                  bytes_per_s / 1e3, RAW_METRIC_NUMBERS * 8.0, "kB", "<= 250 kB"),
+    ]  # fmt: skip
+    if study_wall:
+        rows.append(_study_row(elastic_floor))
+    return rows
+
+
+def _study_row(floor_us: float) -> DesignRow:
+    """The full writing-task study at --jobs 2 (wall) beside its steps at ``floor_us`` on 2 cores."""
+    import pandas as pd
+
+    with tempfile.TemporaryDirectory() as tmp:
+        wall = _python_wall([*_STUDY, "run", str(_protocols_dir() / WRITING_PROTOCOL), "--jobs", "2",
+                             "--out", f"{tmp}/s"], 1)  # fmt: skip
+        steps = float(pd.read_csv(f"{tmp}/s/results.csv")["steps"].sum())
+    return DesignRow("writing-task study, --jobs 2, wall (floor: its steps at the physics floor on 2 cores)",
+                     wall, steps * floor_us * 1e-6 / 2, "s", "<= 25 s")  # fmt: skip

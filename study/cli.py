@@ -544,6 +544,10 @@ def bench(
     design: Annotated[
         bool, typer.Option("--design/--no-design", help="Also time the stability design (Figs. 5, 29)")
     ] = True,
+    study: Annotated[
+        bool,
+        typer.Option("--study/--no-study", help="Also time the writing-task study at --jobs 2 (a minute)"),
+    ] = False,
 ) -> None:
     """Print the cost per 1 ms control step of the full loop beside the physics+dynamics floor."""
     from study.bench import run_bench
@@ -560,6 +564,11 @@ def bench(
         elif i < 2:
             rtf = f"{1000.0 / r.us_per_step:.1f}"
         typer.echo(f"{r.name:<72} {r.us_per_step:>9.1f} {ratio:>8} {rtf:>12} {r.note}")
+    from study.bench import trial_bench
+
+    typer.echo(f"\nwhole trials (issue 13)\n{'what':<96} {'figure':>8} {'floor':>8} {'target':>10}")
+    for d in trial_bench(study_wall=study):
+        typer.echo(f"{d.name:<96} {d.figure:>6.1f} {d.unit:<2} {d.floor:>6.1f} {d.unit:<2} {d.target:>10}")
     if not design:
         return
     from study.bench import design_bench

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from study.bench import run_bench
 
@@ -15,3 +16,17 @@ def test_bench_rows_are_ordered_and_positive() -> None:
     assert names[2].startswith("full loop, rigid") and names[3].startswith("full loop")
     assert any("DCI gradient" in n and "(used)" in n for n in names)
     assert all(np.isfinite(r.us_per_step) and r.us_per_step > 0 for r in rows)
+
+
+@pytest.mark.slow
+def test_trial_bench_rows_have_their_floors_and_the_log_meets_its_byte_target() -> None:
+    from study.bench import RAW_METRIC_NUMBERS, trial_bench
+
+    rows = trial_bench(writing_s=4.0)
+    assert [r.unit for r in rows] == ["us", "us", "s", "kB"]
+    assert all(np.isfinite(r.figure) and r.figure > 0 and np.isfinite(r.floor) and r.floor > 0 for r in rows)
+    log = rows[3]
+    # bytes are not a timing: the default log of a writing trial is within the target, and above
+    # the raw numbers the metrics need (float64 noise does not compress below ~6 bytes a number)
+    assert log.floor == RAW_METRIC_NUMBERS * 8.0
+    assert 0.5 * log.floor < log.figure <= 250.0
