@@ -396,12 +396,19 @@ class ControllerSpec:
     sensor_noise_n: float = param("Standard deviation of the F/T sensor noise [N]", 0.0, ge=0.0)
 
     def check(self) -> None:
-        """The floor of eq. (20) lies below its peak."""
+        """The floor of eq. (20) lies below its peak; sensor noise only where a sensor is read."""
         if self.variable_floor_ns_per_m > self.variable_a_ns_per_m:
             raise FieldError(
                 "variable_floor_ns_per_m",
                 f"= {self.variable_floor_ns_per_m:g} must be <= variable_a_ns_per_m "
                 f"= {self.variable_a_ns_per_m:g}",
+            )
+        if self.sensor_noise_n > 0.0 and (self.kind != "impedance" or self.force_source != "sensor"):
+            raise FieldError(
+                "sensor_noise_n",
+                f"= {self.sensor_noise_n:g} would be ignored: the F/T sensor noise is modelled only for "
+                "kind = 'impedance' with force_source = 'sensor' (here kind = "
+                f"{self.kind!r}, force_source = {self.force_source!r}); allowed here: 0",
             )
 
 

@@ -153,12 +153,11 @@ def admissible_dampings(loop: LinearPart, sector: tuple[float, float]) -> Dampin
     g = loop.response(w[None, :], ds[:, None])
     f = margin(loop, w[None, :], ds[:, None], sector) if loop.delay.uncertain else disk_margin(g, *sector)
     least = f.min(axis=1)
-    ok = (least > 0.0) & (encirclements(g, sector[0]) == 0)
+    unencircled = encirclements(g, sector[0]) == 0
+    ok = (least > 0.0) & unencircled
     good = np.flatnonzero(ok)
     if good.size == 0:
-        raise StabilityDesignError(
-            f"no damping in {ds[0]:.3g}..{ds[-1]:.3g} N s/m satisfies the circle criterion", key="sector"
-        )
+        return _between_scan_points(loop, sector, ds, w, f, np.where(unencircled, least, -np.inf))
     j = int(good[0])
     if j == 0:
         raise StabilityDesignError(
@@ -175,6 +174,46 @@ def admissible_dampings(loop: LinearPart, sector: tuple[float, float]) -> Dampin
         return DampingRange(*low)
     k = j + int(after[0])
     return DampingRange(*low, *edge(k, k - 1))
+
+
+def _between_scan_points(
+    loop: LinearPart,
+    sector: tuple[float, float],
+    ds: NDArray[np.float64],
+    w: NDArray[np.float64],
+    f: NDArray[np.float64],
+    least: NDArray[np.float64],
+) -> DampingRange:
+    """The admissible interval when it is narrower than the scan's step (with a soft robot it
+    closes as K_r falls): the largest refined margin h(D) = min_omega f around the scanned damping
+    closest to admissible (``least``: -inf where the plot encircles -1/alpha), by
+    `scipy.optimize.minimize_scalar`; if positive with Z_T stable there, both ends are solved
+    from it as in `admissible_dampings`.
+
+    Raises:
+        StabilityDesignError: No damping satisfies the criterion.
+    """
+    i = int(np.argmax(least))
+    lo, hi = max(i - 1, 0), min(i + 1, ds.size - 1)
+    if np.isfinite(least[i]) and lo < i < hi:
+        r = minimize_scalar(
+            lambda x: -closest_approach(loop, math.exp(x), sector)[0],
+            bounds=(math.log(ds[lo]), math.log(ds[hi])),
+            method="bounded",
+            options={"xatol": 1e-6},
+        )
+        d_in = math.exp(float(r.x))
+        if -float(r.fun) > 0.0 and z_t_stable(loop, d_in, sector[0]):
+
+            def edge(i_out: int) -> tuple[float, float]:
+                w_out = float(w[int(np.argmin(f[i_out]))])
+                h_out = float(np.min(f[i_out]))
+                return _boundary(loop, sector, float(ds[i_out]), d_in, w_out, h_out)
+
+            return DampingRange(*edge(lo), *edge(hi))
+    raise StabilityDesignError(
+        f"no damping in {ds[0]:.3g}..{ds[-1]:.3g} N s/m satisfies the circle criterion", key="sector"
+    )
 
 
 def minimum_damping(loop: LinearPart, sector: tuple[float, float]) -> tuple[float, float]:

@@ -67,8 +67,9 @@ class Infeasibility:
                 f"no damping satisfies the circle criterion: the robot is too soft (K_r = "
                 f"{self.robot_stiffness_n_per_m:g} N/m, M_r = {self.robot_mass_kg:g} kg) for the arm "
                 f"[{self.alpha_n_per_m:g}, {self.beta_n_per_m:g}] N/m; a rigid robot needs D >= "
-                f"{self.rigid_min_damping_ns_per_m:.4g} N s/m, but with this K_r any such damping "
-                "leaves the robot's own mode unstable against the delayed arm"
+                f"{self.rigid_min_damping_ns_per_m:.4g} N s/m, but with this K_r the dampings the arm "
+                "needs leave the robot's own mode (M_r, K_r) too lightly damped: the admissible "
+                "interval [D_min, D_max] is empty"
             )
         else:
             head = (
