@@ -75,10 +75,11 @@ def test_every_protocol_has_a_plan_whose_comparisons_and_sections_fit_it() -> No
     assert {s for e in TASK_REPORTS.values() for s in e.sections} == set(SECTIONS)
 
 
-def _run(name: str, folder: Path) -> Path:
+def _run(name: str, folder: Path, overrides: list[str] | None = None) -> Path:
     from study.runner import run_protocol
 
-    run_protocol(load_protocol(ROOT / "protocols" / f"{name}.toml", TINY[name]), folder, jobs=1)
+    over = TINY[name] if overrides is None else overrides
+    run_protocol(load_protocol(ROOT / "protocols" / f"{name}.toml", over), folder, jobs=1)
     return folder
 
 
@@ -152,8 +153,9 @@ def test_report_of_a_tiny_run_of_every_protocol(name: str, tmp_path: Path) -> No
 @pytest.mark.slow
 def test_one_dof_report_shows_the_sign_changes_of_figure_7(tmp_path: Path) -> None:
     """000 Fig. 7: with D = 5 N s/m and 5.6 kg the force changes sign while the tool settles,
-    with D = 60 it does not; the report's per-condition table carries those counts."""
-    run = _run("one-dof", tmp_path / "one-dof")
+    with D = 60 it does not; the report's per-condition table carries those counts. The protocol's
+    own 7 s: the settling phase after the 4 s reference needs its 3 s."""
+    run = _run("one-dof", tmp_path / "one-dof", overrides=[])
     assert runner.invoke(app, ["report", str(run)]).exit_code == 0
     per = pd.read_csv(run / "report" / "per_condition.csv").set_index("condition")
     changes = per["settle_force_sign_changes_mean"]

@@ -285,3 +285,36 @@ def test_the_writing_plans_commented_completion_example_parses(tmp_path: Path) -
     plan = load_plan(path)
     assert plan.metrics == ("time_s", "length_error_m", "completion")
     assert plan.trials_for("completion") == "all" and plan.trials_for("time_s") == "completed"
+
+
+def test_no_spread_is_not_tested_and_one_constant_group_still_is() -> None:
+    """A completion rate of 1 in every subject of both conditions: t is undefined (0 / 0), so the
+    comparison is reported as not tested; with one subject of b at 0.5 scipy's test applies."""
+    res = _results()
+    res["flag"] = 1.0
+    plan = parse_plan({"analysis": {"metrics": ["flag"], "comparisons": [["var", "hconst"]]}})
+    row = ttests(res, plan).iloc[0]
+    assert pd.isna(row["p"]) and pd.isna(row["h"]) and (row["n_a"], row["n_b"]) == (5, 5)
+    assert "not tested: no spread, every value equal (n = 5, 5)" in table_i(ttests(res, plan))
+    res.loc[(res["condition"] == "hconst") & (res["subject"] == "S0"), "flag"] = 0.5  # just some spread
+    row = ttests(res, plan).iloc[0]
+    b = res[(res["condition"] == "hconst") & ~res["training"]].groupby("subject")["flag"].mean()
+    assert row["p"] == pytest.approx(stats.ttest_ind(np.ones(5), b).pvalue, rel=1e-9)
+    paired = parse_plan(
+        {"analysis": {"metrics": ["flag"], "comparisons": [["var", "hconst"]], "test": "paired"}}
+    )
+    res["flag"] = np.where(res["condition"] == "var", 2.0, 1.0)  # every difference 1: d_z undefined
+    assert pd.isna(ttests(res, paired).iloc[0]["p"])
+
+
+def test_sections_key_is_validated() -> None:
+    assert parse_plan({"analysis": {"metrics": ["t"]}}).sections is None  # the task's defaults
+    assert parse_plan({"analysis": {"metrics": ["t"], "sections": []}}).sections == ()
+    assert parse_plan({"analysis": {"metrics": ["t"], "sections": ["region"]}}).sections == ("region",)
+    with pytest.raises(
+        PlanError, match=r"analysis.sections has 'Region', which is not one of: error_vs_time"
+    ):
+        parse_plan({"analysis": {"metrics": ["t"], "sections": ["Region"]}})
+    with pytest.raises(PlanError, match="analysis.sections must be a list of section names; allowed: "):
+        parse_plan({"analysis": {"metrics": ["t"], "sections": "region"}})
+    assert parse_plan({"analysis": {"metrics": ["t"]}}).comparisons == ()  # described, not tested

@@ -31,7 +31,7 @@ LABELS: dict[str, str] = {
     "oscillation_index": "oscillation index [-]",
     "completion": "completion rate [-]",
     "settle_force_sign_changes": "force sign changes while settling [-]",
-    "settle_max_abs_force_n": "max |force| while settling [N]",
+    "settle_max_abs_force_n": "max force magnitude while settling [N]",
     "settle_min_velocity_m_s": "min velocity while settling [m/s]",
     "final_error_m": "final position error [m]",
     "final_speed_m_s": "final speed [m/s]",
@@ -175,8 +175,9 @@ def per_subject(table: pd.DataFrame, metrics: tuple[str, ...]) -> pd.DataFrame:
     return out
 
 
-def comparisons(tt: pd.DataFrame) -> pd.DataFrame:
-    """The t-tests (`tables.TTEST_COLUMNS`) as read: a vs b, metric, n, means, t (df), p, h, g [CI]."""
+def comparisons(tt: pd.DataFrame, corrected: bool = True) -> pd.DataFrame:
+    """The t-tests (`tables.TTEST_COLUMNS`) as read: a vs b, metric, n, means, t (df), p, the
+    adjusted p (only if ``corrected``), h, g [CI]."""
     rows = []
     effect = "Hedges' g" if (tt["test"] != "paired").all() else "effect (g or d_z)"
     for _, r in tt.iterrows():
@@ -197,7 +198,8 @@ def comparisons(tt: pd.DataFrame) -> pd.DataFrame:
                 else f"{r['effect']:.2f} [{r['effect_low']:.2f}, {r['effect_high']:.2f}]",
             }
         )
-    return pd.DataFrame(rows)
+    table = pd.DataFrame(rows)
+    return table if corrected else table.drop(columns=["p adjusted"], errors="ignore")
 
 
 def words_table(table: pd.DataFrame) -> pd.DataFrame:

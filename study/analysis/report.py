@@ -271,7 +271,8 @@ def _blocks(
             Block("table", f"h = 1: the means differ at alpha = {plan.alpha}; n = {unit} of a, b",
                   table_i_frame(tt, labels)),
             Block("table", f"The tests in detail (t of a - b; n = {unit}; effect with its "
-                  f"{1 - plan.alpha:.0%} confidence interval)", display.comparisons(tt)),
+                  f"{1 - plan.alpha:.0%} confidence interval)",
+                  display.comparisons(tt, corrected=plan.correction != "none")),
         ]  # fmt: skip
     b += [
         Block("h2", "Per condition"),

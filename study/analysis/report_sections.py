@@ -226,7 +226,9 @@ def damping(ctx: SectionContext) -> Section:
     return Section("damping", title, [Figure(save(fig, ctx.out / "fig_damping.png"), caption)])
 
 
-def _over_time(ctx: SectionContext, name: str, title: str, column: str, ylabel: str, what: str) -> Section:
+def _over_time(
+    ctx: SectionContext, name: str, title: str, column: str, ylabel: str, what: str, unit: str = ""
+) -> Section:
     """One panel per condition: ``column`` over time for every subject's first completed trial."""
     trials = logged_trials(ctx)
     if column == "force_norm_n":
@@ -246,7 +248,7 @@ def _over_time(ctx: SectionContext, name: str, title: str, column: str, ylabel: 
             ax.plot(t.frame["t_s"], t.frame[column], lw=0.6)
         mean = float(np.mean([t.frame[column].mean() for t in items]))
         ax.axhline(mean, ls="--", color="k", lw=0.8)
-        ax.set_title(f"{cond} (n = {len(items)}; mean {display.number(mean)})", fontsize=9)
+        ax.set_title(f"{cond} (n = {len(items)}; mean {display.number(mean)}{unit})", fontsize=9)
         ax.set_xlabel("time t [s]")
     for ax in axes[:, 0]:
         ax.set_ylabel(ylabel)
@@ -261,7 +263,7 @@ def force_time(ctx: SectionContext) -> Section:
     """000 Fig. 16: force norm at the tool over time per condition."""
     return _over_time(
         ctx, "force_time", "Force over time (000 Fig. 16)", "force_norm_n", "force norm [N]",
-        "Norm of the force the subject applies at the tool",
+        "Norm of the force the subject applies at the tool", " N",
     )  # fmt: skip
 
 

@@ -107,9 +107,9 @@ def ttests(results: pd.DataFrame, plan: AnalysisPlan) -> pd.DataFrame:
             if plan.test == "paired":
                 both = pd.concat([xa, xb], axis=1, keys=["a", "b"]).dropna()
                 xa, xb = both["a"], both["b"]
-            if len(xa) >= 2 and len(xb) >= 2:
+            if len(xa) >= 2 and len(xb) >= 2 and not _no_spread(xa, xb, plan.test):
                 stats = compare(xa.to_numpy(), xb.to_numpy(), plan.test, plan.alpha).as_dict()
-            else:  # too few completed values to test: reported with its n, statistics empty
+            else:  # too few completed values, or all equal: reported with its n, statistics empty
                 stats = {
                     **dict.fromkeys(("t", "df", "p", "effect", "effect_low", "effect_high"), float("nan")),
                     "test": plan.test,
@@ -123,6 +123,14 @@ def ttests(results: pd.DataFrame, plan: AnalysisPlan) -> pd.DataFrame:
     h = (table["p_adjusted"] < plan.alpha).astype("Int64")
     table["h"] = h.where(table["p_adjusted"].notna(), pd.NA)
     return table[list(TTEST_COLUMNS)]
+
+
+def _no_spread(xa: pd.Series, xb: pd.Series, test: str) -> bool:
+    """True when the t statistic is undefined: every value of both groups the same (two-sample),
+    or every difference the same (paired), e.g. a completion rate of 1 everywhere."""
+    if test == "paired":
+        return bool(np.ptp(xa.to_numpy() - xb.to_numpy()) == 0)
+    return bool(np.ptp(xa.to_numpy()) == 0 and np.ptp(xb.to_numpy()) == 0)
 
 
 def _mean(x: pd.Series) -> float:
@@ -148,7 +156,8 @@ def table_i_frame(ttest_table: pd.DataFrame, names: dict[str, str] | None = None
     """The layout of Table I of 000: one column per comparison (``a vs b``), one row per metric
     (its name, or ``names[metric]``), each cell ``h = 1, a < b (p = 0.0062; n = 5, 4)`` (the
     direction shown only when h = 1; n of a and b: subjects, trials or pairs, as the plan's unit;
-    ``p < 0.0001`` below that), or ``not tested`` when a group has fewer than 2 values."""
+    ``p < 0.0001`` below that), or ``not tested`` when a group has fewer than 2 values or no
+    value differs from another (every value equal: t undefined)."""
     pairs = list(dict.fromkeys(zip(ttest_table["a"], ttest_table["b"], strict=True)))
     metrics = list(dict.fromkeys(ttest_table["metric"]))
     rows = []
@@ -160,8 +169,10 @@ def table_i_frame(ttest_table: pd.DataFrame, names: dict[str, str] | None = None
             ].iloc[0]
             order = f", {a} < {b}" if r["mean_a"] < r["mean_b"] else f", {b} < {a}"
             n = f"n = {int(r['n_a'])}, {int(r['n_b'])}"
-            if pd.isna(r["h"]):
+            if pd.isna(r["h"]) and min(r["n_a"], r["n_b"]) < 2:
                 cell = f"not tested: fewer than 2 values ({n})"
+            elif pd.isna(r["h"]):
+                cell = f"not tested: no spread, every value equal ({n})"
             else:
                 p = r["p_adjusted"]
                 p_text = "p < 0.0001" if p < 1e-4 else f"p = {p:.4f}"
