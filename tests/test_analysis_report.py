@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -225,3 +226,52 @@ def test_report_of_a_writing_run_draws_every_figure_from_the_logs(tmp_path: Path
     )
     missing = pd.read_csv(out / "missing_subjects.csv")
     assert set(zip(missing["subject"], missing["condition"], strict=True)) == no_value
+
+
+def _chromium() -> str | None:
+    import shutil
+
+    return shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+@pytest.mark.skipif(_chromium() is None, reason="headless Chromium not installed (apt-get install chromium)")
+def test_report_page_fits_1280_px_in_chromium(tmp_path: Path) -> None:
+    """Read as a reader would: the page rendered by headless Chromium at 1280 px is no wider than
+    the window, the wide tables (the Table I layout of 6 comparisons, 9 metrics) scroll inside
+    their box, and every figure is decoded. The widths are Chromium's layout, not ours."""
+    import subprocess
+
+    run = tmp_path / "run"
+    table = _writing_results(run)
+    extra = {f"metric_{i}_ns_per_m": float(i) for i in range(7)}
+    table = table.assign(**{k: v + np.arange(len(table)) * 0.01 for k, v in extra.items()})
+    table.to_csv(run / "results.csv", index=False)
+    plan = tmp_path / "plan.toml"
+    metrics = ", ".join(f'"{m}"' for m in ["time_s", "length_error_m", *extra])
+    conds = ("var", "hconst", "lconst")
+    pairs = ", ".join(f'["{a}", "{b}"]' for a in conds for b in conds if a != b)  # 6 comparisons
+    plan.write_text(
+        f"[analysis]\nmetrics = [{metrics}]\ncomparisons = [{pairs}]\n"
+        'correction = "holm"\nsections = ["force"]\n'
+    )
+    assert runner.invoke(app, ["report", str(run), "--plan", str(plan)]).exit_code == 0
+    page = (run / "report" / "report.html").read_text()
+    probe = (
+        "<script>addEventListener('load',()=>{const s=[...document.querySelectorAll('.scroll')];"
+        "document.body.dataset.page=document.documentElement.scrollWidth;"
+        "document.body.dataset.inside=s.filter(d=>d.scrollWidth>d.clientWidth).length;"
+        "document.body.dataset.widest=Math.max(...s.map(d=>d.scrollWidth));"
+        "document.body.dataset.imgs=[...document.images].filter(i=>i.naturalWidth>0).length;});</script>"
+    )
+    (run / "report" / "probe.html").write_text(page.replace("</body>", probe + "</body>"))
+    base = [_chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--window-size=1280,2000"]
+    dom = subprocess.run(
+        [*base, "--dump-dom", (run / "report" / "probe.html").as_uri()],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    ).stdout
+    found = dict(re.findall(r'data-(page|inside|widest|imgs)="(\d+)"', dom))
+    assert int(found["page"]) <= 1280, found  # the page never scrolls sideways
+    assert int(found["widest"]) > 1280 and int(found["inside"]) >= 1, found  # a wide table scrolls in its box
+    assert int(found["imgs"]) == page.count("<figure>") >= 1  # every figure decoded and drawn
