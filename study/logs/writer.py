@@ -15,14 +15,13 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
 import study
-from study.control.controller import ControlOutput
 from study.logs.blocks import PAYLOAD_AT, Columns, append_row, fill_records
 from study.logs.exceptions import LogWriteError
 from study.logs.mcap_file import McapFile
@@ -42,7 +41,10 @@ from study.logs.schemas import (
     schema_text,
 )
 from study.logs.templates import MessageTemplate, encoder
-from study.subjects.subject import SubjectState
+
+if TYPE_CHECKING:  # the types of `append_step` only (importing them loads the control and subject layers)
+    from study.control.controller import ControlOutput
+    from study.subjects.subject import SubjectState
 
 FloatArray = NDArray[np.float64]
 _MESSAGE_HEADER = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, log, publish time
