@@ -295,7 +295,7 @@ def test_no_spread_is_not_tested_and_one_constant_group_still_is() -> None:
     plan = parse_plan({"analysis": {"metrics": ["flag"], "comparisons": [["var", "hconst"]]}})
     row = ttests(res, plan).iloc[0]
     assert pd.isna(row["p"]) and pd.isna(row["h"]) and (row["n_a"], row["n_b"]) == (5, 5)
-    assert "not tested: no spread, every value equal (n = 5, 5)" in table_i(ttests(res, plan))
+    assert "not tested: no spread (var 1, hconst 1; n = 5, 5)" in table_i(ttests(res, plan))
     res.loc[(res["condition"] == "hconst") & (res["subject"] == "S0"), "flag"] = 0.5  # just some spread
     row = ttests(res, plan).iloc[0]
     b = res[(res["condition"] == "hconst") & ~res["training"]].groupby("subject")["flag"].mean()

@@ -103,7 +103,7 @@ def logged_trials(ctx: SectionContext, per_subject: bool = True) -> dict[str, li
         trial = read_trial_log(log)
         frame = to_recorder_frame(trial)
         ref = trial.topics.get("/task/reference")
-        if ref is not None and len(ref):
+        if ref is not None and len(ref) and ref["point.x"].notna().any():
             frame["ref_x_m"] = ref["point.x"].to_numpy()[: len(frame)]
             frame["ref_y_m"] = ref["point.y"].to_numpy()[: len(frame)]
         out.setdefault(cond, []).append(LoggedTrial(subject, cond, str(row["trial_id"]), frame))
@@ -439,7 +439,7 @@ def guidance_paths(ctx: SectionContext) -> Section:
     for ax, (cond, items) in zip(axes[0], trials.items(), strict=True):
         f0 = items[0].frame
         if "ref_x_m" in f0:
-            ax.plot(f0["ref_x_m"], f0["ref_y_m"], "k-.", lw=1, label="hand target")
+            ax.plot(f0["ref_x_m"], f0["ref_y_m"], "k-.", lw=1, label="reference")
         for t in items:
             ax.plot(t.frame["x_m"], t.frame["y_m"], lw=0.9, label=t.subject)
         for name, (x, y, _) in TABLE2_M.items():
@@ -450,9 +450,11 @@ def guidance_paths(ctx: SectionContext) -> Section:
         ax.set_ylabel("y [m]")
         ax.set_title(f"{cond} (n = {len(items)})", fontsize=9)
     axes[0][0].legend(fontsize=6)
+    target = any("ref_x_m" in items[0].frame for items in trials.values())
     caption = (
-        "Path of the handle in the horizontal plane, one line per subject, the first subject's hand "
-        f"target dash-dot, the positions P1-P5 of 001 Table 2 marked; {_shown(trials)}"
+        "Path of the handle in the horizontal plane, one line per subject"
+        + (", the first subject's reference dash-dot" if target else "")
+        + f", the positions P1-P5 of 001 Table 2 marked; {_shown(trials)}"
     )
     return Section("guidance_paths", title, [Figure(save(fig, ctx.out / "fig_guidance_paths.png"), caption)])
 

@@ -172,7 +172,8 @@ def table_i_frame(ttest_table: pd.DataFrame, names: dict[str, str] | None = None
             if pd.isna(r["h"]) and min(r["n_a"], r["n_b"]) < 2:
                 cell = f"not tested: fewer than 2 values ({n})"
             elif pd.isna(r["h"]):
-                cell = f"not tested: no spread, every value equal ({n})"
+                means = f"{a} {r['mean_a']:.4g}, {b} {r['mean_b']:.4g}"
+                cell = f"not tested: no spread ({means}; {n})"
             else:
                 p = r["p_adjusted"]
                 p_text = "p < 0.0001" if p < 1e-4 else f"p = {p:.4f}"
