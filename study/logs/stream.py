@@ -12,6 +12,7 @@ from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
 import numpy as np
+from numba import njit
 
 from study.control.controller import ControlOutput
 from study.logs.writer import TrialLogWriter
@@ -30,6 +31,26 @@ _GROUPS = {
     "t_s": ("t_s",),
 }
 _INDEX = {name: [COLUMNS.index(c) for c in cols] for name, cols in _GROUPS.items()}
+
+
+_NAN3 = np.full(3, np.nan)
+_NAN33 = np.full((3, 3), np.nan)
+
+
+@njit(cache=True)
+def _store_row(
+    R_log: FloatArray, hand_log: FloatArray, sigma_log: FloatArray, K_log: FloatArray, ref_log: FloatArray,
+    k: int, R: FloatArray, hand: FloatArray, sigma: float, K: FloatArray, ref: FloatArray,
+) -> None:  # fmt: skip
+    """Row k of the tool orientation and the task's log state, in place (one call instead of
+    five numpy slice assignments per step)."""
+    for i in range(3):
+        hand_log[k, i] = hand[i]
+        ref_log[k, i] = ref[i]
+        for j in range(3):
+            R_log[k, i, j] = R[i, j]
+            K_log[k, i, j] = K[i, j]
+    sigma_log[k] = sigma
 
 
 class EventLike(Protocol):
@@ -97,17 +118,18 @@ class StreamingRecorder(Recorder):
         k = self.count
         super().append(t_s, x, v, f_applied, out, vibration_index, q, dq, command)
         if self.count > k:
-            if self._rotation is not None:
-                self.R[k] = self._rotation()
-            if self._state is not None:
+            R = _NAN33 if self._rotation is None else self._rotation()
+            if self._state is None:
+                _store_row(self.R, self.hand_target, self.sigma, self.stiffness, self.reference, k, R,
+                           _NAN3, np.nan, _NAN33, _NAN3)  # fmt: skip
+            else:
                 s = self._state()
-                if s.hand_target_m is not None:
-                    self.hand_target[k] = s.hand_target_m
-                self.sigma[k] = s.sigma
-                if s.stiffness_n_per_m is not None:
-                    self.stiffness[k] = s.stiffness_n_per_m
-                if s.reference_m is not None:
-                    self.reference[k] = s.reference_m
+                _store_row(
+                    self.R, self.hand_target, self.sigma, self.stiffness, self.reference, k, R,
+                    _NAN3 if s.hand_target_m is None else s.hand_target_m, float(s.sigma),
+                    _NAN33 if s.stiffness_n_per_m is None else s.stiffness_n_per_m,
+                    _NAN3 if s.reference_m is None else s.reference_m,
+                )  # fmt: skip
         if self.count - self._done >= self._flush_steps:
             self.flush()
 
