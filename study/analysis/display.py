@@ -13,6 +13,7 @@ the tables of report.md and report.html are these display versions:
 from __future__ import annotations
 
 import math
+import re
 
 import pandas as pd
 
@@ -85,11 +86,22 @@ def resolution(column: str) -> float | None:
     return RESOLUTION.get(unit) if unit else None
 
 
+_IMPEDANCE = re.compile(r"^(k|d|m)_(xx|yy|xy|yx)(_sd|_true)?_(n_per_m|ns_per_m|kg|rel_err)$")
+_IMPEDANCE_WORDS = {"k": "stiffness K", "d": "damping D", "m": "mass M"}
+_IMPEDANCE_UNITS = {"n_per_m": "[N/m]", "ns_per_m": "[N s/m]", "kg": "[kg]", "rel_err": "relative error [-]"}
+
+
 def label(column: str) -> str:
-    """``column`` in words with its unit: `LABELS`, else the name with its unit suffix in brackets
-    (``k_xx_n_per_m`` -> ``k xx [N/m]``), else the name with spaces."""
+    """``column`` in words with its unit: `LABELS`, the identified impedance by pattern
+    (``k_xx_n_per_m`` -> ``stiffness K_xx [N/m]``), else the name with its unit suffix in
+    brackets (``f_peak_n`` -> ``f peak [N]``), else the name with spaces."""
     if column in LABELS:
         return LABELS[column]
+    m = _IMPEDANCE.match(column)
+    if m:
+        what, axes, kind, unit = m.groups()
+        extra = {"_sd": " SD over the cycles", "_true": " true"}.get(kind or "", "")
+        return f"{_IMPEDANCE_WORDS[what]}_{axes}{extra} {_IMPEDANCE_UNITS[unit]}"
     unit = unit_of(column)
     if unit is not None:
         suffix = next(s for s, u in UNIT_SUFFIXES if u == unit and column.endswith(s))
@@ -134,7 +146,10 @@ def mean_sd(mean: float, sd: float, n: int | None = None, res: float | None = No
     tail = f" ({n})" if n is not None else ""
     if res is not None and abs(sd) < res / 2:
         return number(float(mean), res=res) + f" ± 0{tail}"
-    decimals = min(max(1 - math.floor(math.log10(abs(sd))), 0), _max_decimals(res))
+    order = math.floor(math.log10(abs(sd)))
+    if round(abs(sd), 1 - order) >= 10.0 ** (order + 1):  # 0.0996 rounds to 0.10: one decade up
+        order += 1
+    decimals = min(max(1 - order, 0), _max_decimals(res))
     if (abs(sd) < 1e-3 and res is None) or abs(mean) >= 1e5:
         return f"{mean:.2e} ± {sd:.1e}{tail}"
     return f"{mean:.{decimals}f} ± {sd:.{decimals}f}{tail}"
