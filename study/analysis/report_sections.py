@@ -469,6 +469,11 @@ SEED_TABLE7 = (
 """001 Table 7: (fraction of the minimum damping, D [N s/m], F_max [N], W [J])."""
 
 
+def _seed(v: float) -> str:
+    """A value of 001 Table 7 as the paper prints it (2 decimals), or n/a."""
+    return display.MISSING if math.isnan(v) else f"{v:.2f}"
+
+
 def table7(ctx: SectionContext) -> Section:
     """001 Table 7: F_max and W per damping, ours beside the paper's, each also as a ratio to the
     row at the design's minimum (fraction 1): the ratios compare across the two arms."""
@@ -492,10 +497,9 @@ def table7(ctx: SectionContext) -> Section:
             "condition": cond, "fraction of the minimum D": display.number(frac),
             "D [N s/m]": f"{r['damping_ns_per_m']:.1f}", "F_max [N]": f"{r['f_max_n']:.2f}",
             "W [J]": f"{r['work_j']:.2f}", "F_max / F_max(first)": f"{r['f_max_n'] / base['f_max_n']:.2f}",
-            "W / W(first)": f"{r['work_j'] / base['work_j']:.2f}", "001: D [N s/m]": display.number(sd),
-            "001: F_max [N]": display.number(sf), "001: W [J]": display.number(sw),
-            "001: F_max ratio": display.number(sf / SEED_TABLE7[0][2]),
-            "001: W ratio": display.number(sw / SEED_TABLE7[0][3]),
+            "W / W(first)": f"{r['work_j'] / base['work_j']:.2f}", "001: D [N s/m]": _seed(sd),
+            "001: F_max [N]": _seed(sf), "001: W [J]": _seed(sw),
+            "001: F_max ratio": _seed(sf / SEED_TABLE7[0][2]), "001: W ratio": _seed(sw / SEED_TABLE7[0][3]),
         })  # fmt: skip
     n = rows.groupby("condition", sort=False).size()
     caption = (
@@ -520,7 +524,8 @@ def fig28(ctx: SectionContext) -> Section:
         )
     spec = ctx.protocol.disturbance if ctx.protocol is not None else None
     pulse = (spec.start_s, spec.start_s + spec.pulse_s) if spec is not None else (3.0, 3.1)
-    path = figure_28({ctx.folder.name: ctx.folder}, ctx.out / "fig28.png", pulse)
+    title = f"{ctx.folder.name}: one curve per damping (001 Fig. 28 (a)-(d) in one panel)"
+    path = figure_28({title: ctx.folder}, ctx.out / "fig28.png", pulse)
     growth = ", ".join(
         f"{c} {display.number(g)}"
         for c, g in zip(rows["condition"], rows.get("response_growth", []), strict=False)
