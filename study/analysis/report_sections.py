@@ -524,8 +524,8 @@ def fig28(ctx: SectionContext) -> Section:
         )
     spec = ctx.protocol.disturbance if ctx.protocol is not None else None
     pulse = (spec.start_s, spec.start_s + spec.pulse_s) if spec is not None else (3.0, 3.1)
-    title = f"{ctx.folder.name}: one curve per damping (001 Fig. 28 (a)-(d) in one panel)"
-    path = figure_28({title: ctx.folder}, ctx.out / "fig28.png", pulse)
+    panel = f"{ctx.folder.name}: one curve per damping (001 Fig. 28 (a)-(d) in one panel)"
+    path = figure_28({panel: ctx.folder}, ctx.out / "fig28.png", pulse)
     growth = ", ".join(
         f"{c} {display.number(g)}"
         for c, g in zip(rows["condition"], rows.get("response_growth", []), strict=False)
