@@ -305,6 +305,12 @@ def test_default_log_reads_with_the_mcap_reader_without_message_indexes(lean_pat
     assert summary.statistics.message_count == sum(counts.values())
 
 
+@pytest.mark.skipif(shutil.which("rerun") is None, reason="rerun CLI not installed")
+def test_rerun_mcap_check_full_of_the_default_log(lean_path: Path) -> None:
+    out = subprocess.run(["rerun", "mcap", "check", "--full", str(lean_path)], capture_output=True, text=True)
+    assert out.returncode == 0, out.stdout + out.stderr
+
+
 def test_slow_decimation_below_one_is_refused(tmp_path: Path) -> None:
     with pytest.raises(LogWriteError, match="slow_decimation must be >= 1"):
         TrialLogWriter(tmp_path / "x.mcap", META, NAMES, slow_decimation=0)
