@@ -204,6 +204,27 @@ def test_sector_arm_outside_the_allowed_range_exits_2_naming_it(arm: str, ok: bo
     assert message.startswith(f"error: --arm {arm}: ") and "allowed: a >= 0" in message
 
 
+@pytest.mark.parametrize(
+    ("command", "option"),
+    [
+        (["stability", "chart", "--sector", "80,300", "--n", "2", "--x-m", "1.2,0.7"], "--x-m"),
+        (["stability", "chart", "--sector", "80,300", "--n", "2", "--y-m", "0.4,0.4"], "--y-m"),
+        (["stability", "chart", "--sector", "80,300", "--n", "2", "--z-m", "9"], "--z-m"),
+        (["stability", "region", "--alpha-lo", "0"], "--alpha-lo"),
+        (["stability", "region", "--alpha-lo", "1"], "--alpha-lo"),
+        (["stability", "robot", "smartsix", "--posture", "P9"], "--posture"),
+    ],
+)
+def test_other_impossible_values_name_their_option_and_leave_nothing(
+    tmp_path: Path, command: list[str], option: str
+) -> None:
+    out = tmp_path / "new" / "out"
+    res = RUN.invoke(app, [*command] + ([] if "robot" in command else ["--out", str(out)]))
+    assert res.exit_code == 2, res.output
+    assert option in _error(res)
+    assert not (tmp_path / "new").exists()  # nothing left behind, not even the folder
+
+
 # --------------------------------------------------------- 5. one definition of the delay
 GAINS = ["stability", "gains", "--arm", "table4", "--postures", "P3", "--masses", "2", "--rigid"]
 CHART = ["stability", "chart", "--sector", "80,300", "--n", "2", "--rigid"]
@@ -251,3 +272,30 @@ def test_delay_range_ends_are_accepted_everywhere(tmp_path: Path) -> None:
     )  # the range [tau, tau] is the one delay tau
     zero = RUN.invoke(app, [*GAINS, "--delay-s", "0", "--out", str(tmp_path / "zero")])
     assert zero.exit_code == 0, zero.output  # tau = 0 is a design without delay, as in min-damping
+
+
+# ------------------------------------------------- 8. sensor noise only where it is read
+@pytest.mark.parametrize(
+    ("protocol", "overrides", "ok"),
+    [
+        ("linear-guidance", ["controller.sensor_noise_n=0.5"], False),  # Smart Six, admittance
+        ("linear-guidance", ["controller.sensor_noise_n=0"], True),
+        ("force-step", ["controller.sensor_noise_n=0.5"], False),  # LWR4, residual observer
+        ("force-step", ["controller.force_source=sensor", "controller.sensor_noise_n=0.5"], True),
+    ],
+)
+def test_sensor_noise_is_refused_where_no_controller_reads_it(
+    protocol: str, overrides: list[str], ok: bool
+) -> None:
+    from study.protocols import ProtocolError, load_protocol
+
+    path = ROOT / "protocols" / f"{protocol}.toml"
+    if ok:
+        assert load_protocol(path, overrides).controller.sensor_noise_n == float(overrides[-1].split("=")[1])
+        return
+    with pytest.raises(
+        ProtocolError, match=r"controller\.sensor_noise_n = 0\.5 would be ignored.*allowed here: 0"
+    ):
+        load_protocol(path, overrides)
+    res = RUN.invoke(app, ["check", protocol, "--set", overrides[-1]])
+    assert res.exit_code == 2 and "sensor_noise_n" in _error(res)

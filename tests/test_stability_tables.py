@@ -258,7 +258,7 @@ def test_chart_command_and_its_errors(tmp_path: Path) -> None:
         (["--axis", "z"], "x, y"),
         (["--sector", "300,100"], "0 < ALPHA < BETA"),
         (["--mass-kg", "-1"], "--mass-kg"),
-        (["--x-m", "1.2,0.7"], "min < max"),
+        (["--x-m", "1.2,0.7"], "--x-m takes MIN,MAX with MIN < MAX"),
     ):
         res = runner.invoke(app, [*args, *bad, "--out", str(tmp_path / "bad")])
         assert res.exit_code == 2, (bad, res.output)

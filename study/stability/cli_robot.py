@@ -34,6 +34,7 @@ from study.stability.flexibility import (
     LinkModel,
     RobotDesignModel,
     RobotFlexibility,
+    robot_postures,
 )
 
 app = typer.Typer(rich_markup_mode=None)
@@ -53,6 +54,17 @@ def _chart_checkpoint(out: Path, request: dict[str, Any]) -> Checkpoint:
     if existed and len(kept):
         typer.echo(f"resuming: the results of an earlier run of this chart in {folder} are reused", err=True)
     return kept
+
+
+def _discard(kept: Checkpoint, created: Path | None) -> None:
+    """Remove a checkpoint, and the folders this run created if they are left empty."""
+    kept.remove()
+    folder = kept.folder.parent
+    while created is not None and folder.is_dir() and not any(folder.iterdir()):
+        folder.rmdir()
+        if folder == created:
+            break
+        folder = folder.parent
 
 
 def _check_out(out: Path) -> Path | None:
@@ -123,6 +135,8 @@ def robot_command(
     model = _link_model(link_model)
     try:
         design = RobotDesignModel(robot)
+        if posture is not None and posture not in robot_postures(robot):
+            _fail(f"--posture must be one of {', '.join(robot_postures(robot))}, got {posture!r}")
         if posture is not None:
             flex = design.at_posture(posture, model)
         else:
@@ -409,6 +423,9 @@ def chart_command(
     if not (math.isfinite(mass_kg) and mass_kg > 0.0):
         _fail(f"--mass-kg must be a number > 0, got {mass_kg!r}")
     xr, yr = _floats(x_m, "--x-m", 2), _floats(y_m, "--y-m", 2)
+    for name, (lo, hi) in (("--x-m", xr), ("--y-m", yr)):
+        if not lo < hi:
+            _fail(f"{name} takes MIN,MAX with MIN < MAX [m], got {lo:g},{hi:g}")
     pair = _sector_pair(sector, "--sector")
     try:
         RobotDesignModel(robot)
@@ -437,7 +454,8 @@ def chart_command(
             "exact": exact,
         }  # fmt: skip
         kept = _chart_checkpoint(out, request)
-        result = damping_chart(
+        try:
+            result = damping_chart(
             robot,
             mass_kg,
             axis,
@@ -447,10 +465,14 @@ def chart_command(
             np.random.default_rng(seed),
             jobs=jobs,
             exact=exact,
-            checkpoint=kept.folder,
-        )
+                checkpoint=kept.folder,
+            )
+        except StabilityDesignError:
+            _discard(kept, created)  # a deterministic failure: nothing worth resuming
+            raise
     except StabilityDesignError as exc:
-        _fail(str(exc))
+        where = " (--x-m, --y-m, --z-m)" if exc.key == "range" else ""
+        _fail(f"{exc}{where}")
         return
     csv, png = write_chart(result, out)
     kept.remove()

@@ -422,7 +422,10 @@ class RegionRequest:
         if not self.dampings_ns_per_m or min(self.dampings_ns_per_m) <= 0:
             raise RegionError(f"--dampings must be positive N s/m, got {self.dampings_ns_per_m}")
         if not 0.0 < self.alpha_lo < self.alpha_hi <= 1.0:
-            raise RegionError(f"alpha range needs 0 < lo < hi <= 1, got ({self.alpha_lo}, {self.alpha_hi})")
+            raise RegionError(
+                f"--alpha-lo must lie in (0, {self.alpha_hi:g}) (the search runs from it up to alpha = "
+                f"{self.alpha_hi:g}), got {self.alpha_lo:g}"
+            )
         if not 0.0 < self.tol < self.alpha_hi - self.alpha_lo:
             raise RegionError(f"--tol must lie in (0, {self.alpha_hi - self.alpha_lo:g}), got {self.tol}")
         unknown = [e for e in self.hardware_off if e not in EFFECTS]
