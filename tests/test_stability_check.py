@@ -17,7 +17,7 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from study.analysis.report import _design_md
+from study.analysis.report import _design
 from study.cli import app
 from study.protocols import load_protocol
 from study.runner import resolve_cohort, sample_subjects
@@ -172,7 +172,8 @@ def test_deliberately_below_is_planned_and_flagged_in_schedule_sheet_and_report(
     sheet = tmp_path / "sheet.csv"
     assert runner.invoke(app, ["schedule", str(out), "--csv", str(sheet)]).exit_code == 0
     assert (pd.read_csv(sheet, keep_default_na=False)["below_minimum"] == "deliberate").sum() == 1
-    assert "Deliberately below the design's minimum: d67.5" in _design_md(out)
+    design = _design(out)
+    assert design is not None and "Deliberately below the design's minimum: d67.5" in design[0]
     refused = runner.invoke(
         app,
         [
