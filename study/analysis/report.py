@@ -157,7 +157,8 @@ def account(results: pd.DataFrame) -> Accounting:
 
 
 def _protocol(folder: Path, provenance: dict[str, object]) -> Protocol | None:
-    """The run's protocol (``protocol.toml``, with a study's overrides), None when absent."""
+    """The run's protocol (``protocol.toml``, with a study's overrides), None when absent or
+    unreadable (the report is then drawn without the conditions in words and the task's sections)."""
     from study.protocols import load_protocol
 
     path = folder / "protocol.toml"
@@ -165,10 +166,16 @@ def _protocol(folder: Path, provenance: dict[str, object]) -> Protocol | None:
         return None
     overrides = provenance.get("overrides", "[]")
     try:
-        items = json.loads(overrides) if isinstance(overrides, str) else list(overrides or [])  # type: ignore[call-overload]
-        return load_protocol(path, [str(o) for o in items])
-    except Exception:  # an unreadable protocol: the report is drawn without it
-        return load_protocol(path) if path.exists() else None
+        items = json.loads(overrides) if isinstance(overrides, str) else overrides
+        over = [str(o) for o in items] if isinstance(items, list) else []
+    except ValueError:
+        over = []
+    for attempt in (over, []):
+        try:
+            return load_protocol(path, attempt)
+        except Exception:  # noqa: BLE001, S112 - a protocol of an older format: try without, then none
+            continue
+    return None
 
 
 def sections_for(plan: AnalysisPlan, protocol: Protocol | None) -> tuple[str, ...]:
