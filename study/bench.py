@@ -225,7 +225,7 @@ def _log_cost(steps: int) -> BenchRow:
     from study.logs import log_cost_per_step_us
 
     return BenchRow(
-        "trial log: MCAP, every topic, per step (streamed by the runner)", log_cost_per_step_us(steps)
+        "trial log: MCAP, every topic (slow ones at 1/10), per step, streamed", log_cost_per_step_us(steps)
     )
 
 
@@ -324,14 +324,15 @@ _STUDY = ["-c", "import sys; from study.cli import app; sys.argv[0] = 'study'; a
 """``python`` arguments that run the ``study`` command."""
 
 
-def trial_bench(study_wall: bool = False, writing_s: float = 12.0) -> list[DesignRow]:
+def trial_bench(study_wall: bool = False, writing_s: float = 30.0) -> list[DesignRow]:
     """The targets of issue 13, each beside its floor measured in the same run: a writing trial
     (synthetic subject, hardware effects, DCI, its log) per step end to end against the physics
     + dynamics floor; a force-step trial end to end against the bench's full loop; the wall of
     ``study run`` of a 1 s trial against starting Python with numpy, MuJoCo, Pinocchio and numba;
     the writing trial's bytes per simulated second against the raw numbers the metrics read; with
     ``study_wall``, the full writing-task study at --jobs 2 against its steps at the physics floor
-    on two cores (about a minute)."""
+    on two cores (about a minute). ``writing_s``: the writing trial's time-out (it ends when the
+    figure is complete, about 15 s simulated)."""
     elastic_floor = _floor(False, 1000)
     loop = _loop_cost(False, 2000, record=True)
     one = ["subjects.n=1", "subjects.training_repetitions=0", "protocol.repetitions=1"]
