@@ -456,15 +456,15 @@ def chart_command(
         kept = _chart_checkpoint(out, request)
         try:
             result = damping_chart(
-            robot,
-            mass_kg,
-            axis,
-            axis_sector,
-            settings,
-            grid,
-            np.random.default_rng(seed),
-            jobs=jobs,
-            exact=exact,
+                robot,
+                mass_kg,
+                axis,
+                axis_sector,
+                settings,
+                grid,
+                np.random.default_rng(seed),
+                jobs=jobs,
+                exact=exact,
                 checkpoint=kept.folder,
             )
         except StabilityDesignError:
