@@ -38,7 +38,7 @@ TINY: dict[str, list[str]] = {
     "force-step": ["protocol.duration_s=0.6"],
     "stability-probe": [
         "stability_probe.alphas=0.05,1",
-        "stability_probe.dampings_ns_per_m=20",
+        "stability_probe.dampings_ns_per_m=5,60",
         "protocol.duration_s=1",
     ],  # fmt: skip
     "disturbance": ["disturbance.fractions=1,0.675", "protocol.duration_s=4"],
@@ -59,6 +59,16 @@ TINY: dict[str, list[str]] = {
 SLOW = {
     "identification", "linear-guidance", "circular-guidance", "writing-laws", "writing-redundancy", "one-dof",
 }  # fmt: skip
+
+
+#: What each tiny run's report must show of its seed (a table caption or a figure file).
+SEED_CONTENT: dict[str, tuple[str, ...]] = {
+    "one-dof": ("fig_one_dof.png",),
+    "force-step": ("fig_step.png", "F/D = 0.250 m/s"),
+    "stability-probe": ("Smallest stable alpha per damping", "fig2_damping_bounds.png", "fig9_axes.png"),
+    "disturbance": ("beside 001 Table 7", "fig28.png"),
+    "identification": ("001 Table 3: Stiffness identified at sigma = 0", "001 Table 5", "fig12.png"),
+}
 
 
 def test_every_protocol_has_a_plan_whose_comparisons_and_sections_fit_it() -> None:
@@ -119,6 +129,8 @@ def test_report_of_a_tiny_run_of_every_protocol(name: str, tmp_path: Path) -> No
     assert f"# Report: {name}" in md and "<h1>Report: " in page
     for section in plan.sections or ():
         assert f'<h2 id="{section}">' in page, section
+    for needle in SEED_CONTENT.get(name, ()):  # the seed's tables and figures are drawn, not noted missing
+        assert needle in md, (name, needle)
     # headers are words with units: each metric's label, never its raw column name
     headers = _headers(md)
     for metric in plan.metrics:

@@ -400,7 +400,7 @@ def probe_grid(ctx: SectionContext) -> Section:
 def region(ctx: SectionContext) -> Section:
     """000 Figs. 2, 3, 9 from the grid (`study.stability.region_tables.region_table_from_grid`)."""
     from study.stability.bisection import RegionError
-    from study.stability.region_figures import region_figures
+    from study.stability.region_figures import region_figures, skipped_reason
     from study.stability.region_tables import region_table_from_grid
 
     title = "Stability region (000 Figs. 2, 3, 9)"
@@ -420,9 +420,11 @@ def region(ctx: SectionContext) -> Section:
             "time constant [s]": "T = lambda / D [s]",
         }  # fmt: skip
     )
+    why = skipped_reason(table)
     return Section(
         "region", title, [Figure(f.path, f.caption) for f in figs],
         [("Smallest stable alpha per damping, read from the grid (region.csv)", shown)],
+        [f"Figs. 2, 3, 9 not drawn: {why}"] if why else [],
     )  # fmt: skip
 
 
@@ -585,27 +587,26 @@ def identification(ctx: SectionContext) -> Section:
 
 
 def _md_tables(text: str, caption: str) -> list[tuple[str, pd.DataFrame]]:
-    """The Markdown pipe tables of ``text`` as DataFrames, each captioned with ``caption`` and the
-    line above it (e.g. "Subject B01")."""
+    """The Markdown pipe tables of ``text`` (`study.analysis.identify`'s layouts) as DataFrames,
+    each captioned ``caption: <the text's first line>``, then `` - <the line above the table>``
+    when that line names it (e.g. ``Subject B01``)."""
     out: list[tuple[str, pd.DataFrame]] = []
     lines = text.splitlines()
-    head = caption
+    title = next((line.strip() for line in lines if line.strip() and not line.startswith("|")), "")
+    head = f"{caption}: {title}" if title else caption
+    name = ""
     i = 0
     while i < len(lines):
         if not lines[i].startswith("|"):
-            if lines[i].strip():
-                head = (
-                    f"{caption}: {lines[i].strip()}"
-                    if not lines[i].startswith("Subject")
-                    else f"{head.split(' — ')[0]} — {lines[i].strip()}"
-                )
+            if lines[i].strip() and lines[i].strip() != title:
+                name = lines[i].strip()
             i += 1
             continue
         block = []
         while i < len(lines) and lines[i].startswith("|"):
             block.append([c.strip() for c in lines[i].strip().strip("|").split("|")])
             i += 1
-        out.append((head, pd.DataFrame(block[2:], columns=block[0])))
+        out.append((f"{head} - {name}" if name else head, pd.DataFrame(block[2:], columns=block[0])))
     return out
 
 
