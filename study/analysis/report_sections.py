@@ -270,8 +270,9 @@ def force_time(ctx: SectionContext) -> Section:
 def dci(ctx: SectionContext) -> Section:
     """000 Fig. 11: the dynamic conditioning index over time per condition."""
     return _over_time(
-        ctx, "dci", "Dynamic conditioning index over time (000 Fig. 11)", "dci", "DCI omega [-]",
-        "Dynamic conditioning index omega of the apparent inertia (0: decoupled and isotropic)",
+        ctx, "dci", "Dynamic conditioning index over time (000 Fig. 11)", "dci", "DCI omega [kg²]",
+        "Dynamic conditioning index omega of the apparent inertia (000 eq. 14, W = diag(1, 1, 1, mu, mu, "
+        "mu); 0: the inertia diagonal and isotropic)",
     )  # fmt: skip
 
 
