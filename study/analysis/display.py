@@ -194,7 +194,8 @@ def comparisons(tt: pd.DataFrame, corrected: bool = True) -> pd.DataFrame:
     """The t-tests (`tables.TTEST_COLUMNS`) as read: a vs b, metric, n, means, t (df), p, the
     adjusted p (only if ``corrected``), h, g [CI]."""
     rows = []
-    effect = "Hedges' g" if (tt["test"] != "paired").all() else "effect (g or d_z)"
+    tests = set(tt["test"])
+    effect = "d_z" if tests == {"paired"} else "Hedges' g" if "paired" not in tests else "g or d_z"
     for _, r in tt.iterrows():
         rows.append(
             {
