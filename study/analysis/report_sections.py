@@ -373,7 +373,7 @@ def probe_grid(ctx: SectionContext) -> Section:
     grid = cell.pivot_table(index="alpha", columns="damping_ns_per_m", values="text", aggfunc="first")
     grid.columns = [f"D = {display.number(float(d))} N s/m" for d in grid.columns]
     grid = grid.reset_index().rename(columns={"alpha": "alpha [-]"})
-    grid["alpha [-]"] = [display.number(float(a)) for a in grid["alpha [-]"]]
+    grid["alpha [-]"] = [f"{float(a):g}" for a in grid["alpha [-]"]]  # the grid's set values
     fig, ax = plt.subplots(figsize=(6, 4))
     for ok, marker, color, name in ((1, "o", "tab:green", "stable"), (0, "x", "tab:red", "unstable")):
         sub = rows[rows["stable"] == ok]
@@ -414,7 +414,10 @@ def region(ctx: SectionContext) -> Section:
         return Section("region", title, notes=[f"Not drawn: {e}"])
     table.to_csv(ctx.out / "region.csv", index=False)
     cols = ["axis", "damping_ns_per_m", "alpha_unstable", "alpha_min", "mass_kg", "time_constant_s", "status"]
-    shown = display.words_table(table[cols]).rename(
+    grid_values = table[cols].astype(object)
+    for col in ("alpha_unstable", "alpha_min"):  # the grid's set values, as set
+        grid_values[col] = [display.MISSING if pd.isna(v) else f"{v:g}" for v in table[col]]
+    shown = display.words_table(grid_values).rename(
         columns={
             "alpha unstable": "largest unstable alpha [-]",
             "alpha min": "smallest stable alpha [-]",
