@@ -18,7 +18,7 @@ work costs a fraction of a microsecond instead of dozens of numpy calls.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
@@ -40,10 +40,16 @@ class PathTable:
     segments: FloatArray
     length_m: float
     loop_start_m: float = -1.0
+    _loops: dict[float, PathTable] = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def looped(self, start_m: float) -> PathTable:
-        """The same closed path traversed once from arc length ``start_m`` (taken modulo the length)."""
-        return PathTable(self.segments, self.length_m, float(start_m) % self.length_m)
+        """The same closed path traversed once from arc length ``start_m`` (taken modulo the
+        length; one table per start, kept: a traversal asks for it every control step)."""
+        table = self._loops.get(start_m)
+        if table is None:
+            table = PathTable(self.segments, self.length_m, float(start_m) % self.length_m)
+            self._loops[start_m] = table
+        return table
 
     def point(self, s: float) -> FloatArray:
         return point(self.segments, self.length_m, self.loop_start_m, s)
