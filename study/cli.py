@@ -102,6 +102,7 @@ def _run(
     from study.runner import RunError, resolve_cohort, run_protocol, sample_subjects, trials
     from study.subjects.errors import SubjectError
 
+    _check_out_folder(out)
     if seed is not None:
         overrides.append(f"protocol.seed={seed}")
     if cohort is not None:
@@ -137,6 +138,16 @@ def _run(
             raise typer.Exit(exc.exit_code) from None
         finally:
             shown.close()
+
+
+def _check_out_folder(out: Path) -> None:
+    """Exit 2 before anything runs when --out cannot become a folder (it, or a parent, is a file)."""
+    for folder in (out, *out.parents):
+        if folder.exists():
+            if not folder.is_dir():
+                what = "is a file" if folder == out else f"lies under the file {folder}"
+                _fail(f"--out {out} {what}: give a folder path (created if missing)")
+            return
 
 
 DEMO_OVERRIDES = ("subjects.n=3", "subjects.training_repetitions=0", "protocol.repetitions=1")

@@ -82,6 +82,25 @@ def test_bad_override_fails_before_running(tmp_path: Path, override: str, needle
     assert not out.exists()
 
 
+@pytest.mark.parametrize("below", ["", "sub/run"])
+def test_out_on_or_under_a_file_fails_before_running(tmp_path: Path, below: str) -> None:
+    blocker = tmp_path / "a-file"
+    blocker.write_text("keep me\n")
+    out = blocker / below if below else blocker
+    result = runner.invoke(app, ["run", str(FORCE_STEP), "--out", str(out)])
+    assert result.exit_code == 2
+    assert "--out" in result.output and str(blocker) in result.output
+    assert blocker.read_text() == "keep me\n"
+
+
+def test_out_with_missing_parents_is_created(tmp_path: Path) -> None:
+    out = tmp_path / "new" / "deeper" / "run"
+    short = ["--set", "protocol.duration_s=0.3"]
+    result = runner.invoke(app, ["run", str(FORCE_STEP), "--out", str(out), *short])
+    assert result.exit_code == 0, result.output
+    assert (out / "results.csv").is_file()
+
+
 def test_missing_protocol_file(tmp_path: Path) -> None:
     result = runner.invoke(app, ["run", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o")])
     assert result.exit_code == 2
