@@ -20,7 +20,7 @@ from typer.testing import CliRunner
 
 from study.analysis.display import label, mean_sd, resolution
 from study.analysis.plan import load_plan
-from study.analysis.sections import SECTIONS, TASK_REPORTS
+from study.analysis.sections import SECTIONS, task_reports
 from study.cli import app
 from study.protocols import load_protocol
 
@@ -80,9 +80,9 @@ def test_every_protocol_has_a_plan_whose_comparisons_and_sections_fit_it() -> No
         conditions = {c.name for c in proto.conditions}
         for a, b in plan.comparisons:
             assert {a, b} <= conditions, (name, a, b)
-        entry = TASK_REPORTS[proto.meta.task]
+        entry = task_reports()[proto.meta.task]
         assert plan.sections is not None and set(plan.sections) <= set(entry.sections), name
-    assert {s for e in TASK_REPORTS.values() for s in e.sections} == set(SECTIONS)
+    assert {s for e in task_reports().values() for s in e.sections} == set(SECTIONS)
 
 
 def _run(name: str, folder: Path, overrides: list[str] | None = None) -> Path:

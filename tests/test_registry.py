@@ -61,6 +61,8 @@ TOY = TaskKind(
     table="force",
     spec_type=ForceSpec,
     metrics=("toy_final_vx_m_s", "toy_end_t_s"),
+    report_sections=("force_time",),
+    report_default=("force_time",),
 )
 M_KG, D_NS_PER_M, F_N, T_S = 2.0, 20.0, 4.0, 0.3
 TOY_TOML = f"""
@@ -100,6 +102,21 @@ def test_a_task_registered_in_a_test_module_runs_through_run_trial(tmp_path: Pat
     assert out.row["toy_end_t_s"] == pytest.approx(T_S, abs=0.005)
     assert set(TOY.metrics) <= set(out.row)
     assert "toy-push" not in registry.kinds()  # gone with the with block
+
+
+def test_the_report_sections_come_from_the_task_declaration() -> None:
+    """The report reads a kind's sections from its declaration, a kind registered at run time
+    included; an unregistered kind has none; every built-in section is one the report can draw."""
+    from study.analysis.report_sections import BUILDERS
+    from study.analysis.sections import SECTIONS, task_report
+
+    with registry.registered(TOY):
+        report = task_report("toy-push")
+        assert report is not None and report.sections == ("force_time",) and report.default == ("force_time",)
+    assert task_report("toy-push") is None
+    for kind in registry.all_kinds():
+        assert kind.report_sections, kind.name
+        assert set(kind.report_default) <= set(kind.report_sections) <= set(SECTIONS) <= set(BUILDERS)
 
 
 def test_protocol_task_is_one_of_the_registered_kinds(tmp_path: Path) -> None:

@@ -11,7 +11,7 @@ completion rate) counts a stopped trial as a failure, so it is only valid over a
 What is compared. ``metrics`` are tabulated per condition and per subject; ``comparisons`` (pairs
 of conditions, optional: a plan of a one-subject protocol describes without testing) are tested
 on each metric, the Table I layout of 000. ``sections`` name the task's figures and seed tables
-(`study.analysis.sections.SECTIONS`; default: the task kind's, `TASK_REPORTS`). The format is
+(`study.analysis.sections.SECTIONS`; default: the task kind's, `task_report`). The format is
 documented, key by key, in ``docs/analysis-plans.md``.
 """
 

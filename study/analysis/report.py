@@ -34,7 +34,7 @@ from study.analysis import display
 from study.analysis.plan import AnalysisPlan
 from study.analysis.report_render import Block, render_html, render_markdown
 from study.analysis.report_sections import BUILDERS, Figure, Section, SectionContext
-from study.analysis.sections import TASK_REPORTS
+from study.analysis.sections import task_report
 from study.analysis.status import left_out, missing_subjects, status_table
 from study.analysis.tables import (
     REQUIRED_COLUMNS,
@@ -182,7 +182,7 @@ def sections_for(plan: AnalysisPlan, protocol: Protocol | None) -> tuple[str, ..
     """The sections the report draws: the plan's, else the task kind's defaults; a section the
     task cannot carry is refused, naming the plan's key and the task's sections."""
     task = protocol.meta.task if protocol is not None else None
-    entry = TASK_REPORTS.get(task) if task else None
+    entry = task_report(task) if task else None
     if plan.sections is None:
         return entry.default if entry else ()
     if entry is not None:

@@ -1,9 +1,9 @@
 """What a report shows per task kind: the named sections (figures and seed tables) it can carry.
 
 Pure data, no plotting: `study.analysis.plan` validates ``analysis.sections`` against `SECTIONS`
-and `study.analysis.report_sections` draws them (`BUILDERS`, the same names). `TASK_REPORTS` is
-keyed by the protocol's ``task`` (`study.protocols.schema.Task`), so a task registry can point
-at its entry: the sections a task supports and the ones its report shows by default.
+and `study.analysis.report_sections` draws them (`BUILDERS`, the same names). `task_report` is
+keyed by the protocol's ``task``: the sections a task supports and the ones its report shows by
+default, read from each task's declaration in `study.tasks.registry` (its ``report_sections``).
 """
 
 from __future__ import annotations
@@ -42,17 +42,20 @@ class TaskReport:
     default: tuple[str, ...]
 
 
-_WRITING = ("error_vs_time", "force", "paths", "damping", "force_time", "dci")
-_GUIDANCE = ("force", "guidance_paths", "force_time")
+def task_report(task: str) -> TaskReport | None:
+    """The sections of the task kind ``task`` as its module declares them (`TaskKind`), read
+    from the registry when asked (a kind registered at run time included); None: no such kind."""
+    from study.tasks.registry import UnknownTaskError, get
 
-TASK_REPORTS: dict[str, TaskReport] = {
-    "writing": TaskReport(_WRITING, _WRITING),
-    "one-dof": TaskReport(("one_dof_response", "force_time", "force"), ("one_dof_response",)),
-    "force-step": TaskReport(("step_response", "force_time"), ("step_response",)),
-    "stability-probe": TaskReport(("probe_grid", "region", "force_time"), ("probe_grid", "region")),
-    "linear-guidance": TaskReport(_GUIDANCE, _GUIDANCE),
-    "circular-guidance": TaskReport(_GUIDANCE, _GUIDANCE),
-    "disturbance": TaskReport(("table7", "fig28", "force_time"), ("table7", "fig28")),
-    "identification": TaskReport(("identification", "force_time"), ("identification",)),
-}
-"""Per task kind (the protocol's ``task``): its sections and the default ones."""
+    try:
+        kind = get(task)
+    except UnknownTaskError:
+        return None
+    return TaskReport(kind.report_sections, kind.report_default)
+
+
+def task_reports() -> dict[str, TaskReport]:
+    """`task_report` of every registered kind."""
+    from study.tasks.registry import kinds
+
+    return {name: report for name in kinds() if (report := task_report(name)) is not None}

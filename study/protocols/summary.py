@@ -10,18 +10,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from study.protocols.schema import Condition, ControllerSpec, Protocol, spec_to_dict
-
-TASK_TABLES = {
-    "force-step": "force",
-    "one-dof": "one_dof",
-    "writing": "writing",
-    "linear-guidance": "guidance",
-    "circular-guidance": "guidance",
-    "identification": "identification",
-    "stability-probe": "stability_probe",
-    "disturbance": "disturbance",
-}
-"""The protocol table each task reads its parameters from (TOML name)."""
+from study.tasks.registry import get as get_task
 
 _MASS_LAWS = {
     "L1": "mass law L1 (constant 1.1 kg)",
@@ -148,14 +137,14 @@ def summarize(protocol: Protocol) -> ProtocolSummary:
     n_subjects = protocol.subjects.n if protocol.subjects.source == "cohort" else 1
     per_subject = len(protocol.conditions) * (m.repetitions + protocol.subjects.training_repetitions)
     measured = n_subjects * len(protocol.conditions) * m.repetitions
-    table = TASK_TABLES[m.task]
+    table = get_task(m.task).table
     return ProtocolSummary(
         name=m.name,
         task=m.task,
         description=m.description,
         robot=protocol.robot.name,
         conditions=tuple((c.name, condition_words(protocol, c)) for c in protocol.conditions),
-        task_table=(table, spec_to_dict(getattr(protocol, _attribute(table)))),
+        task_table=(table, spec_to_dict(getattr(protocol, _attribute(table)))) if table else ("", {}),
         subjects=subjects_words(protocol),
         n_subjects=n_subjects,
         trials=n_subjects * per_subject,

@@ -228,5 +228,7 @@ TASK = register(
         ),  # fmt: skip
         events=("start", "disturbance"),
         analysis_plan="disturbance",
+        report_sections=("table7", "fig28", "force_time"),
+        report_default=("table7", "fig28"),
     )
 )

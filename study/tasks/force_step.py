@@ -81,5 +81,7 @@ TASK = register(
         metrics=("mean_force_n", "max_force_n", "work_j", "final_speed_m_s"),
         events=("start", "force_on"),
         analysis_plan="force-step",
+        report_sections=("step_response", "force_time"),
+        report_default=("step_response",),
     )
 )

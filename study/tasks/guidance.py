@@ -250,6 +250,8 @@ def build(spec: TrialSpec, plant: Plant, rng: np.random.Generator) -> GuidanceTa
     )
 
 
+REPORT_SECTIONS = ("force", "guidance_paths", "force_time")
+"""The report sections of a guidance run (`study.analysis.sections.SECTIONS`)."""
 _GUIDANCE_METRICS = (
     *(f.name for f in dataclasses.fields(TaskMetrics)),
     *(f"closest_{name}_m" for name in TABLE2_POSITIONS_M),
@@ -265,6 +267,8 @@ LINEAR = register(
         metrics=_GUIDANCE_METRICS,
         events=("start", "complete"),
         analysis_plan="linear-guidance",
+        report_sections=REPORT_SECTIONS,
+        report_default=REPORT_SECTIONS,
     )
 )
 CIRCULAR = register(
@@ -277,5 +281,7 @@ CIRCULAR = register(
         metrics=_GUIDANCE_METRICS,
         events=("start", "complete"),
         analysis_plan="circular-guidance",
+        report_sections=REPORT_SECTIONS,
+        report_default=REPORT_SECTIONS,
     )
 )

@@ -496,6 +496,8 @@ TASK = register(
         ),  # fmt: skip
         events=("start", "pulse_x", "pulse_y", "emergency_stop", "complete"),
         analysis_plan="identification",
+        report_sections=("identification", "force_time"),
+        report_default=("identification",),
         controller=trajectory_controller,
     )
 )

@@ -86,5 +86,7 @@ TASK = register(
             "settle_force_sign_changes", "settle_max_abs_force_n", "settle_min_velocity_m_s",
         ),  # fmt: skip
         analysis_plan="one-dof",
+        report_sections=("one_dof_response", "force_time", "force"),
+        report_default=("one_dof_response",),
     )
 )

@@ -27,12 +27,10 @@ import importlib
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
-from pathlib import Path
-from typing import TYPE_CHECKING, Any, Final
+from typing import TYPE_CHECKING, Final
 
 if TYPE_CHECKING:
     import numpy as np
-    import pandas as pd
 
     from study.control.controller import Controller
     from study.robots.model import ControlModel
@@ -45,8 +43,6 @@ BuildTask = Callable[["TrialSpec", "Plant", "np.random.Generator"], "TrialTask"]
 BuildController = Callable[["TrialSpec", "ControlModel", float], "Controller"]
 """Builds the controller of a trial whose ``controller.kind`` is ``trajectory`` (the robot moves
 the handle along a motion the task programs): (spec, control model, control period [s])."""
-ReportFigures = Callable[[Path, "pd.DataFrame", Path], list[Any]]
-"""Figures of a run for the report: (run folder, results table, figure folder) -> figures."""
 
 BUILTIN: Final[dict[str, str]] = {
     "force-step": "study.tasks.force_step",
@@ -74,7 +70,9 @@ class TaskKind:
         metrics: The columns its ``metrics`` writes into results.csv (beside the runner's).
         events: The events it logs itself (`TrialTask.end` adds ``end`` and the statuses).
         analysis_plan: Its default analysis plan, ``analysis/<analysis_plan>.toml``.
-        report_figures: Its figures for the report (`ReportFigures`); None: the report's own.
+        report_sections: The report sections its runs can carry (names of
+            `study.analysis.sections.SECTIONS`; the report draws them).
+        report_default: The sections its report shows when the plan names none.
         controller: Builds its controller when the condition's ``controller.kind`` is
             ``trajectory`` (`BuildController`); None: the task runs no programmed motion.
     """
@@ -87,7 +85,8 @@ class TaskKind:
     metrics: tuple[str, ...] = ()
     events: tuple[str, ...] = ()
     analysis_plan: str | None = None
-    report_figures: ReportFigures | None = None
+    report_sections: tuple[str, ...] = ()
+    report_default: tuple[str, ...] = ()
     controller: BuildController | None = None
 
     @property

@@ -191,5 +191,7 @@ TASK = register(
         ),  # fmt: skip
         events=("start",),
         analysis_plan="stability-probe",
+        report_sections=("probe_grid", "region", "force_time"),
+        report_default=("probe_grid", "region"),
     )
 )

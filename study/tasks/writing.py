@@ -297,6 +297,9 @@ def build(spec: TrialSpec, plant: Plant, rng: np.random.Generator) -> WritingTas
     )
 
 
+WRITING_SECTIONS = ("error_vs_time", "force", "paths", "damping", "force_time", "dci")
+"""The report sections of a writing run (`study.analysis.sections.SECTIONS`): all by default."""
+
 TASK = register(
     TaskKind(
         name="writing",
@@ -307,5 +310,7 @@ TASK = register(
         metrics=(*(f.name for f in dataclasses.fields(TaskMetrics)), "task_completed"),
         events=("start", "approach", "press", "touch", "pen_down", "pen_up", "complete"),
         analysis_plan="writing-task",
+        report_sections=WRITING_SECTIONS,
+        report_default=WRITING_SECTIONS,
     )
 )
