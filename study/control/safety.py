@@ -22,8 +22,8 @@ from typing import Literal
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
-from scipy.signal import butter, sosfilt_zi
 
+from study.control.butterworth import butter_highpass_sos, sosfilt_zi  # scipy.signal's, without its import
 from study.control.controller import ControlOutput
 
 FloatArray = NDArray[np.float64]
@@ -100,7 +100,7 @@ class HighPass:
         nyquist = 0.5 / dt_s
         if cutoff_hz >= nyquist:
             raise ValueError(f"high-pass cut-off {cutoff_hz} Hz is above Nyquist {nyquist} Hz")
-        self.sos = butter(order, cutoff_hz / nyquist, btype="highpass", output="sos")
+        self.sos = butter_highpass_sos(order, cutoff_hz / nyquist)
         self.z = np.zeros((self.sos.shape[0], 2, 3))
         self._primed = False
 

@@ -19,7 +19,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import brentq, minimize_scalar, root
 
 from study.stability.criterion import (
     CircleCheck,
@@ -194,6 +193,8 @@ def _between_scan_points(
         StabilityDesignError: No damping satisfies the criterion.
     """
     i = int(np.argmax(least))
+    from scipy.optimize import minimize_scalar  # scipy.optimize: imported on use (startup)
+
     lo, hi = max(i - 1, 0), min(i + 1, ds.size - 1)
     if np.isfinite(least[i]) and lo < i < hi:
         r = minimize_scalar(
@@ -239,6 +240,8 @@ def _boundary(
             found = _tangency(loop, sector, min(d_out, d_in), max(d_out, d_in), w_out)
         if found is None:
             h = lambda d: closest_approach(loop, d, sector)[0]  # noqa: E731
+            from scipy.optimize import brentq
+
             d = float(brentq(h, d_out, d_in, xtol=_REL_TOL * max(d_out, d_in)))
             found = d, closest_approach(loop, d, sector)[1]
     inward = 1e-6 if d_in > d_out else -1e-6
@@ -276,6 +279,8 @@ def _inside_disk(
     """A damping between d_out and d_in whose plot enters the disk (h < 0) and its omega, found by
     minimising h(D) = min_omega f; (d_in, omega) when there is none (then feasibility is bisected)."""
     lo, hi = sorted((math.log(d_out), math.log(d_in)))
+    from scipy.optimize import minimize_scalar
+
     r = minimize_scalar(
         lambda x: closest_approach(loop, math.exp(x), sector)[0],
         bounds=(lo, hi),
@@ -301,6 +306,8 @@ def _tangency(
         f = 1.0 + (a + b) * g.real + a * b * abs(g) ** 2
         df = (a + b) * dg.real + 2.0 * a * b * (g.conjugate() * dg).real
         return [f, wv * df]
+
+    from scipy.optimize import root
 
     sol = root(equations, [math.log(w0), 0.5 * math.log(d_lo * d_hi)], method="hybr", options={"xtol": 1e-12})
     if not sol.success:

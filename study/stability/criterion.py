@@ -32,7 +32,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import minimize_scalar
 
 from study.stability.delay import delay_model
 from study.stability.errors import StabilityDesignError
@@ -133,6 +132,8 @@ def closest_approach(
     local grid minimum close to it, refined by a bounded scalar minimiser."""
     a, b = sector
     w = omega_grid(loop, damping_ns_per_m, sector)
+    from scipy.optimize import minimize_scalar  # scipy.optimize: imported on use (startup)
+
     f = margin(loop, w, damping_ns_per_m, sector)
     i_min = int(np.argmin(f))
     interior = np.flatnonzero((f[1:-1] <= f[:-2]) & (f[1:-1] <= f[2:])) + 1

@@ -12,7 +12,6 @@ import math
 import re
 from dataclasses import dataclass
 
-import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -120,6 +119,8 @@ def delay_model(name: str, delay_s: float, delay_min_s: float | None = None) -> 
     m = _PADE.fullmatch(name)
     if m is None or not 1 <= int(m.group(1)) <= MAX_PADE_ORDER:
         raise StabilityDesignError(f"delay = {name!r} is not one of: {DELAY_CHOICES}", key="delay")
+    import control  # here, not at import: python-control costs ~1 s of startup
+
     unit = tuple(complex(p) for p in np.roots(control.pade(1.0, int(m.group(1)))[1]))
     if delay_s == 0.0:
         return DelayModel(name, 0.0, delay_min_s=lo, unit_poles=unit)

@@ -23,13 +23,16 @@ import cmath
 import math
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from study.stability.delay import ComplexArray, DelayModel
 from study.stability.errors import StabilityDesignError
+
+if TYPE_CHECKING:  # python-control costs ~1 s of startup: imported where the objects are built
+    import control
 
 FloatArray = NDArray[np.float64]
 
@@ -223,6 +226,8 @@ class LinearPart:
         den = np.polymul(self.admittance(damping_ns_per_m)[1], self.delay.den)
         shifted_a = np.polyadd(den, alpha_n_per_m * num)
         shifted_b = np.polyadd(den, beta_n_per_m * num)
+        import control
+
         return control.tf(num, den), control.tf(num, shifted_a), control.tf(shifted_b, shifted_a)
 
 
