@@ -42,16 +42,18 @@ def test_force_step_run_writes_results_and_time_series(tmp_path: Path) -> None:
     out = tmp_path / "run"
     args = ["run", str(FORCE_STEP), "--out", str(out), "--set", "robot.rigid=true",
             "--set", "force.newton=0,4,0", "--set", "controller.damping_ns_per_m=40",
-            "--set", "duration_s=0.6", "--set", "controller.null_space=none",
+            "--set", "duration_s=1.6", "--set", "controller.null_space=none",
             "--set", "logging.csv=true"]  # fmt: skip
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
     table = pd.read_csv(out / "results.csv")
     assert list(table["status"]) == ["completed"]
-    assert table.loc[0, "sim_duration_s"] == pytest.approx(0.6, abs=1e-6)
+    assert table.loc[0, "sim_duration_s"] == pytest.approx(1.6, abs=1e-6)
     series = pd.read_csv(out / "trials" / f"{table.loc[0, 'trial_id']}.csv")
     assert tuple(series.columns) == COLUMNS
-    # rigid robot, F = 4 N on y, D = 40 N s/m: steady speed 0.1 m/s (eq. (19) of 000)
+    # rigid robot, F = 4 N on y, D = 40 N s/m: steady speed 0.1 m/s (eq. (19) of 000); the rigid
+    # arm carries its drive inertia, which the link-side Lambda of the controller does not shape
+    # (about 6.7 kg along y at this posture, time constant 0.17 s): 1.4 s after the step
     assert series["vy_m_s"].iloc[-1] == pytest.approx(0.1, rel=0.02)
     assert (out / "manifest.json").exists() and (out / "protocol.toml").exists()
 

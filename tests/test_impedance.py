@@ -27,7 +27,8 @@ def _analytic_velocity(t: np.ndarray, observer_tau: float = 0.0) -> np.ndarray:
 
 def _params(force_source: str) -> ImpedanceParams:
     law = ImpedanceLaw(damping_ns_per_m=(DAMPING,) * 3, mass_kg=(MASS,) * 3)
-    return ImpedanceParams(law=law, force_source=force_source, null_space="dci")  # type: ignore[arg-type]
+    # the rigid plant carries the drive inertia (MuJoCo armature): control it exactly ("all")
+    return ImpedanceParams(law=law, force_source=force_source, null_space="dci", drive_inertia="all")  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize("q0", [Q_WRITE, Q_OTHER], ids=["q_write", "q_other"])
@@ -82,11 +83,14 @@ def test_residual_force_estimate_renders_impedance_behind_observer(
         law=ImpedanceLaw(damping_ns_per_m=(DAMPING,) * 3, mass_kg=(MASS,) * 3),
         force_source="residual",
         observer=ObserverParams(gain_per_s=gain),
+        drive_inertia="all",  # the exact control of the rigid plant with its drive inertia
     )
     res, rec = run_impedance(lwr4_desc, Q_WRITE, ConstantForce(force, START), 0.5, params)
     assert res.status == "completed", res.reason
-    # the robot's own apparent inertia from MuJoCo (the other engine)
+    # the robot's own apparent inertia from MuJoCo (the other engine), with the drive inertia
+    # the rigid plant carries on each joint (MuJoCo armature)
     m = mujoco.MjModel.from_xml_string(to_mjcf(lwr4_desc))
+    m.dof_armature[:] = lwr4_desc.drive_inertia
     d = mujoco.MjData(m)
     d.qpos[:] = Q_WRITE
     mujoco.mj_forward(m, d)
@@ -97,8 +101,11 @@ def test_residual_force_estimate_renders_impedance_behind_observer(
     L_nat = np.linalg.inv(jac @ np.linalg.solve(M, jac.T))
     t = rec.column("t_s")
     v = np.column_stack([rec.column(c) for c in ("vx_m_s", "vy_m_s", "vz_m_s")])
-    expected = _closed_loop_reference(t + 0.001, force, L_nat, gain)
-    lagless = _analytic_velocity(t + 0.001)
+    # the velocity logged at t is the state before the period's force acts (v(START) = 0, and
+    # v(START + dt) = F dt / Lambda_y, measured): the reference at t, not one period ahead (that
+    # showed once the matched arm's light Lambda made the first period's jump 0.0033 m/s)
+    expected = _closed_loop_reference(t, force, L_nat, gain)
+    lagless = _analytic_velocity(t)
     steady = FORCE / DAMPING
     err = np.abs(v - expected).max()
     print(f"max error {err:.2e} m/s; y-axis lagless-model error {np.abs(v[:, 1] - lagless).max():.2e}")
@@ -119,13 +126,13 @@ def _reference_step(model: object, params: ImpedanceParams, q: np.ndarray, dq: n
 
     t = model.update(q, dq)  # type: ignore[attr-defined]
     M, J, H = t.M, t.J, jacobian_derivative(t.J6)
-    Wm = np.linalg.solve(M, J.T)
+    # the inertia the torque accelerates: link side + drive (the observer keeps M)
+    Ma = M + np.diag(model.desc.drive_inertia)  # type: ignore[attr-defined]
+    Wm = np.linalg.solve(Ma if params.drive_inertia == "all" else M, J.T)
     L = np.linalg.inv(J @ Wm)  # away from singularities: no damping
     JdynT = (Wm @ L).T
-    # the null-space projector on the inertia the torque accelerates: link side + drive
-    Ma = M + np.diag(model.desc.drive_inertia) if params.projector_drive_inertia else M  # type: ignore[attr-defined]
-    Wa = np.linalg.solve(Ma, J.T)
-    JdynT_ns = (Wa @ np.linalg.inv(J @ Wa)).T
+    Wa = np.linalg.solve(M if params.drive_inertia == "none" else Ma, J.T)
+    JdynT_ns = (Wa @ np.linalg.inv(J @ Wa)).T  # the null-space projector's
     xd = J @ dq
     if params.null_space == "dci":
         dMW = model.inertia_derivative_products(q, Wm)  # type: ignore[attr-defined]
@@ -192,7 +199,7 @@ def test_fused_step_matches_numpy_pinocchio_reference(
 
 @pytest.mark.parametrize("inertial_set", ["gaz2014", "ficuciello2015"])
 def test_projector_with_drive_inertia_keeps_null_space_torque_off_the_tool(inertial_set: str) -> None:
-    """With `projector_drive_inertia` the null-space torque accelerates no tool coordinate of an
+    """With the projector on the drive inertia the null-space torque accelerates no tool coordinate of an
     arm whose joints carry M(q) + diag(B / (1 + k_T)) (the drive inertia below the joint
     resonances, docs/robots.md); the link-side projector does (the pen's loops on the matched arm)."""
     from study.control.impedance import ImpedanceController
@@ -215,7 +222,7 @@ def test_projector_with_drive_inertia_keeps_null_space_torque_off_the_tool(inert
         for task in ("dci", "none"):
             law = ImpedanceLaw(damping_ns_per_m=(DAMPING,) * 3, mass_kg=(MASS,) * 3)
             params = ImpedanceParams(law=law, force_source="ideal", null_space=task,  # type: ignore[arg-type]
-                                     projector_drive_inertia=on)  # fmt: skip
+                                     drive_inertia="projector" if on else "none")  # fmt: skip
             ctrl = ImpedanceController(model, params, 0.001, np.random.default_rng(0))
             sensors = Sensors(0.0, q, z, z, np.zeros(6), np.zeros(3))
             ctrl.reset(sensors)
@@ -235,15 +242,15 @@ def test_projector_with_drive_inertia_keeps_null_space_torque_off_the_tool(inert
             print(inertial_set, "link-side projector: tool acceleration", np.linalg.norm(acc), "m/s^2")
 
 
-@pytest.mark.parametrize("on", [True, False])
-def test_fused_step_with_drive_projector_matches_reference(lwr4_desc: RobotDescription, on: bool) -> None:
-    """The numba step with the drive-inertia projector = the numpy/Pinocchio control law."""
+@pytest.mark.parametrize("use", ["none", "projector", "all"])
+def test_fused_step_with_drive_inertia_matches_reference(lwr4_desc: RobotDescription, use: str) -> None:
+    """The numba step with each use of the drive inertia = the numpy/Pinocchio control law."""
     from study.control.impedance import ImpedanceController
     from study.robots.model import ControlModel
     from study.robots.plant import Sensors
 
     law = ImpedanceLaw(damping_ns_per_m=(DAMPING,) * 3, mass_kg=(MASS,) * 3)
-    params = ImpedanceParams(law=law, force_source="residual", null_space="dci", projector_drive_inertia=on)
+    params = ImpedanceParams(law=law, force_source="residual", null_space="dci", drive_inertia=use)  # type: ignore[arg-type]
     model = ControlModel(lwr4_desc)
     ctrl = ImpedanceController(model, params, 0.001, np.random.default_rng(0))
     rng = np.random.default_rng(1)

@@ -96,13 +96,17 @@ def _torque(model: ControlModel, q: np.ndarray, enabled: bool) -> np.ndarray:
 
 def test_the_term_exerts_no_force_at_the_tool(lwr4_model: ControlModel) -> None:
     """The torque the term adds to the impedance controller's command accelerates no tool
-    coordinate (J M^-1 dtau = 0) and is no task force (Lambda J M^-1 dtau = 0, eq. (3) of 000)."""
+    coordinate (J M^-1 dtau = 0) and is no task force (Lambda J M^-1 dtau = 0, eq. (3) of 000),
+    M the inertia the torque accelerates: the link side's plus each joint's drive inertia
+    B / (1 + k_T), from the hardware's numbers."""
     q = np.radians([2.35, 22.8, -1.54, -53.2, -3.1, 113.0, 0.0])  # joint 6 8 deg into its zone
     dtau = _torque(lwr4_model, q, True) - _torque(lwr4_model, q, False)
     terms = lwr4_model.update(q, np.zeros(7))
-    Minv_dtau = np.linalg.solve(terms.M, dtau)
+    hw = lwr4.default_hardware()
+    M = terms.M + np.diag(np.asarray(hw.motor_inertia_kgm2) / (1.0 + hw.torque_loop_gain))
+    Minv_dtau = np.linalg.solve(M, dtau)
     tool_acc = terms.J @ Minv_dtau
-    force = np.linalg.inv(terms.J @ np.linalg.solve(terms.M, terms.J.T)) @ tool_acc
+    force = np.linalg.inv(terms.J @ np.linalg.solve(M, terms.J.T)) @ tool_acc
     assert np.linalg.norm(dtau) > 0.5 * K * math.radians(8.0)  # the term acts...
     assert np.linalg.norm(tool_acc) < 1e-9 * np.linalg.norm(Minv_dtau)  # ...but not at the tool
     assert np.linalg.norm(force) < 1e-9 * np.linalg.norm(dtau)

@@ -68,6 +68,7 @@ def test_null_space_task_improves_its_index_and_keeps_the_tool(
         null_space=task,  # type: ignore[arg-type]
         null_space_gain=1.0 if task == "dci" else 20.0,
         null_space_damping_nms_per_rad=2.0,
+        drive_inertia="all",  # exact on the rigid plant, which carries the drive inertia
     )
     res, rec = run_impedance(lwr4_desc, q0, ConstantForce(np.zeros(3)), 2.0, params)
     assert res.status == "completed", res.reason

@@ -42,9 +42,14 @@ def _probe(desc: RobotDescription, alpha: float, damping: float) -> tuple[str, f
     return res.status, late_index, res.reason
 
 
-@pytest.mark.parametrize("damping", [5.0, 60.0])
-def test_small_alpha_is_unstable_and_reported(lwr4_desc: RobotDescription, damping: float) -> None:
-    status, _, reason = _probe(lwr4_desc, 0.05, damping)
+# Below the boundary `study stability region` finds on the matched LWR4 (q0, z, isotropic):
+# alpha_min 0.02 at D = 5 (bracket (0.01, 0.02]), 0.05 at D = 20 ((0.04, 0.05]), 0.15 at D = 60
+# ((0.14, 0.15]); on `gaz2014` alpha = 0.05 was below it at D = 5 too, on the matched arm it is not.
+@pytest.mark.parametrize(("damping", "alpha"), [(5.0, 0.01), (20.0, 0.03), (60.0, 0.1)])
+def test_small_alpha_is_unstable_and_reported(
+    lwr4_desc: RobotDescription, damping: float, alpha: float
+) -> None:
+    status, _, reason = _probe(lwr4_desc, alpha, damping)
     assert status == "unstable"
     assert "vibration" in reason or "divergence" in reason
 
@@ -58,16 +63,16 @@ def test_large_alpha_is_stable(lwr4_desc: RobotDescription, damping: float) -> N
 
 # Grid mode of protocols/stability-probe.toml: one verdict per (alpha, D) cell in results.csv. The
 # region of `study stability region` (q0, z, isotropic) puts D = 60 N s/m's boundary at
-# alpha_min = 0.13 (bracket (0.12, 0.13]); the grid's cells draw their own model error per cell,
-# so they are taken a little away from it: 0.10 below, 0.16 above.
+# alpha_min = 0.15 (bracket (0.14, 0.15]) on the matched LWR4; the grid's cells draw their own
+# model error per cell, so they are taken a little away from it: 0.11 below, 0.19 above.
 def test_grid_mode_writes_one_verdict_per_cell_around_the_region_boundary(tmp_path: Path) -> None:
     proto = load_protocol(
         ROOT / "protocols" / "stability-probe.toml",
-        ["stability_probe.alphas=0.1,0.16", "stability_probe.dampings_ns_per_m=60"],
+        ["stability_probe.alphas=0.11,0.19", "stability_probe.dampings_ns_per_m=60"],
     )
     run_protocol(proto, tmp_path / "grid")
     table = pd.read_csv(tmp_path / "grid" / "results.csv").set_index("condition")
-    assert list(table.index) == ["a0.1-d60", "a0.16-d60"]
-    assert list(table["alpha"]) == [0.1, 0.16] and list(table["damping_ns_per_m"]) == [60.0, 60.0]
-    assert table.loc["a0.1-d60", "status"] == "unstable" and table.loc["a0.1-d60", "stable"] == 0.0
-    assert table.loc["a0.16-d60", "status"] == "completed" and table.loc["a0.16-d60", "stable"] == 1.0
+    assert list(table.index) == ["a0.11-d60", "a0.19-d60"]
+    assert list(table["alpha"]) == [0.11, 0.19] and list(table["damping_ns_per_m"]) == [60.0, 60.0]
+    assert table.loc["a0.11-d60", "status"] == "unstable" and table.loc["a0.11-d60", "stable"] == 0.0
+    assert table.loc["a0.19-d60", "status"] == "completed" and table.loc["a0.19-d60", "stable"] == 1.0

@@ -122,8 +122,9 @@ def test_shake_axis_moves_the_hand_along_it() -> None:
 # Boundaries at q_i in the Fig. 9 mode (only the shaken axis lowered), found by
 # `study stability region --axes x,y --posture qi --mass axis --dampings 5,20` (tol 0.01), as
 # (axis, D, largest unstable alpha, alpha_min): along y at D = 20 the upper damping side, along x
-# at D = 5 the lower damping bound (x needs 0.02-0.03 at D = 10 but 0.06 at D = 5).
-QI_BOUNDARIES = [("y", 20.0, 0.12, 0.13), ("x", 5.0, 0.05, 0.06)]
+# at D = 5 the lower damping bound. On the matched LWR4 (`ficuciello2015`, the default since issue
+# 12 §3); on `gaz2014` they were (0.12, 0.13] and (0.05, 0.06].
+QI_BOUNDARIES = [("y", 20.0, 0.20, 0.21), ("x", 5.0, 0.07, 0.08)]
 
 
 def _qi_case(axis: str, damping: float) -> rg.ProbeCase:

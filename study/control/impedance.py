@@ -17,14 +17,17 @@ To it is added, unsaturated, the joint-limit term of `study.control.joint_limits
 a potential that acts only within a margin of each limit, Liegeois 1977), so that near a limit it
 outweighs the secondary task; it goes through the same projector and exerts no force at the tool.
 
-The projector is dynamically consistent with the inertia the commanded torque accelerates: the
-link-side M(q) plus, on its diagonal, the drive inertia B / (1 + k_T) of each joint
-(`study.robots.description.Link.drive_inertia_kgm2`). Below the joint resonances the torque loop
-leaves that much of the rotor on the link, so a projector built on M alone lets the null-space
-torque accelerate the tool: on the seed-matched LWR4 at q_i by up to 2.2 m/s^2 per N m (0.9 on
-`gaz2014`), which made the DCI task draw loops (docs/acceptance.md). Lambda of eq. (9), the
-observer and the DCI keep the link-side M: the joint-torque sensor sits behind the drive, and
-seed 000's Lambda is the link-side one of the KUKA model (Gaz, Flacco, De Luca, ICRA 2014).
+The commanded torque accelerates the link-side M(q) plus, on its diagonal, the drive inertia
+B / (1 + k_T) of each joint (`study.robots.description.Link.drive_inertia_kgm2`): below the joint
+resonances the torque loop leaves that much of the rotor on the link. ``drive_inertia`` says
+where the controller accounts for it: ``projector`` (default) builds the null-space projector on
+M + drive, so that the null-space torque accelerates no tool coordinate (on M alone it did, on the
+seed-matched LWR4 at q_i by up to 2.2 m/s^2 per N m, 0.9 on `gaz2014`: the DCI task drew loops,
+docs/robots.md); Lambda of eq. (9) and the DCI keep the link-side M, seed 000's (the KUKA's
+link-side model, Gaz, Flacco, De Luca, ICRA 2014). ``all`` builds Lambda, the projector and the
+DCI on M + drive (the exact control of the rigid equivalent, `study.robots.plant.TorquePlant`);
+``none`` ignores it. The momentum observer always keeps the link-side M: the joint-torque sensor
+it integrates sits behind the drive.
 """
 
 from __future__ import annotations
@@ -49,6 +52,8 @@ from study.robots.plant import CommandKind, Sensors
 FloatArray = NDArray[np.float64]
 ForceSource = Literal["residual", "sensor", "ideal"]
 NullSpaceTask = Literal["none", "manipulability", "dci"]
+DriveInertiaUse = Literal["none", "projector", "all"]
+_DRIVE_MODES = {"none": 0.0, "projector": 1.0, "all": 2.0}
 
 
 @dataclass(frozen=True)
@@ -75,10 +80,8 @@ class ImpedanceParams:
         joint_limits: Joint-limit avoidance added to the null-space input (on by default: the
             DCI task alone drove the LWR4's joint 6 into its 120 deg limit in the writing task,
             see docs/acceptance.md).
-        projector_drive_inertia: Build the null-space projector on M(q) + diag(drive inertia)
-            rather than on the link-side M(q) alone. Off by default until the matched robot
-            becomes the default (docs/robots.md, "The drive inertia"): the rigid plant does not
-            yet carry the drive inertia, and on it the projector must stay on M(q).
+        drive_inertia: Where the joints' drive inertia enters the control model: ``projector``
+            (the null-space projector only), ``all`` (Lambda, projector and DCI) or ``none``.
     """
 
     law: ImpedanceLaw = field(default_factory=ImpedanceLaw)
@@ -92,13 +95,15 @@ class ImpedanceParams:
     null_space_torque_max_nm: float = 2.0
     singular_threshold_per_kg: float = 0.02
     joint_limits: JointLimitAvoidance = field(default_factory=JointLimitAvoidance)
-    projector_drive_inertia: bool = False
+    drive_inertia: DriveInertiaUse = "projector"
 
     def __post_init__(self) -> None:
         if self.force_source not in ("residual", "sensor", "ideal"):
             raise ValueError(f"force source {self.force_source!r} is not one of: residual, sensor, ideal")
         if self.null_space not in ("none", "manipulability", "dci"):
             raise ValueError(f"null space {self.null_space!r} is not one of: none, manipulability, dci")
+        if self.drive_inertia not in _DRIVE_MODES:
+            raise ValueError(f"drive inertia use {self.drive_inertia!r} is not one of: none, projector, all")
         if self.dci_mu <= 1.0:
             raise ValueError(f"dci_mu must be > 1 (eq. (17) of 000), got {self.dci_mu}")
         if self.null_space_damping_nms_per_rad < 0 or self.null_space_gain < 0:
@@ -276,7 +281,8 @@ def _observer_and_torque(
 
 
 # Layout of the controller's parameter vector and of the output buffer of `_control_step`.
-_THRESHOLD, _OBS_GAIN, _DT, _DAMPING_SCALE, _U_MAX, _K_D, _MU, _GAIN, _NULL_MODE, _RESIDUAL, _JL_K = range(11)
+(_THRESHOLD, _OBS_GAIN, _DT, _DAMPING_SCALE, _U_MAX, _K_D, _MU, _GAIN, _NULL_MODE, _RESIDUAL, _JL_K,
+ _DRIVE) = range(12)  # fmt: skip
 _NULL_MODES = {"none": 0.0, "manipulability": 1.0, "dci": 2.0}
 _OUT_EXTRA = 14  # f_hat, damping, mass (3 each), omega, m, reference (3, nan)
 
@@ -290,18 +296,20 @@ def _control_step(
     """One control step in one call: model pass, operational terms, null-space input (secondary
     task and joint-limit term), observer and torque of eq. (6)-(18). Writes [tau (n), f_hat,
     damping, mass (3 each), omega, m, reference (3, left nan)] into ``out``; the observer state
-    is updated in place. ``drive`` (n,) is added to the diagonal of M for the null-space
-    projector only; Lambda, the DCI and the observer keep the link-side M."""
+    is updated in place. ``drive`` (n,) is added to the diagonal of M for the projector
+    (``par[_DRIVE]`` 1) or for Lambda, projector and DCI (2); the observer keeps M."""
     n = q.shape[0]
     M, nle, g, CT_dq, J6, bodies = model_pass(tab, q, dq)
     J = J6[:3].copy()
-    Wm, L, JdynT = operational_terms(M, J, par[_THRESHOLD])
-    JdynT_ns = JdynT
-    if np.any(drive > 0.0):  # the projector on the inertia the commanded torque accelerates
-        Ma = M.copy()
-        for i in range(n):
-            Ma[i, i] += drive[i]
-        JdynT_ns = operational_terms(Ma, J, par[_THRESHOLD])[2]
+    Ma = M.copy()  # the inertia the commanded torque accelerates
+    for i in range(n):
+        Ma[i, i] += drive[i]
+    if par[_DRIVE] == 2.0:  # Lambda, projector and DCI on M + drive
+        Wm, L, JdynT = operational_terms(Ma, J, par[_THRESHOLD])
+        JdynT_ns = JdynT
+    else:
+        Wm, L, JdynT = operational_terms(M, J, par[_THRESHOLD])
+        JdynT_ns = operational_terms(Ma, J, par[_THRESHOLD])[2] if par[_DRIVE] == 1.0 else JdynT
     H = jacobian_derivative(J6)
     xd = J @ dq
     jdot_dq = jacobian_dot_times_dq(H, dq)
@@ -369,11 +377,11 @@ class ImpedanceController(Controller):
              params.null_space_torque_max_nm, params.null_space_damping_nms_per_rad, params.dci_mu,
              params.null_space_gain, _NULL_MODES[params.null_space],
              1.0 if params.force_source == "residual" else 0.0,
-             jl.stiffness_nm_per_rad if jl.enabled else 0.0],
+             jl.stiffness_nm_per_rad if jl.enabled else 0.0, _DRIVE_MODES[params.drive_inertia]],
             dtype=np.float64,
         )  # fmt: skip
         self._jl_bounds = jl.bounds(model.desc.q_min, model.desc.q_max)
-        self._drive = model.desc.drive_inertia if params.projector_drive_inertia else np.zeros(n)
+        self._drive = model.desc.drive_inertia
 
     def reset(self, sensors: Sensors) -> None:
         terms = self.model.update(sensors.q, sensors.dq)

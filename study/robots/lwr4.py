@@ -21,7 +21,8 @@ Inertial parameter sets (`INERTIAL_SETS`; docs/robots.md compares them):
   table below.
 
 `DEFAULT_INERTIAL_SET` is the one place that chooses the set every protocol gets unless it sets
-``robot.inertial_set``.
+``robot.inertial_set``: ``ficuciello2015`` since issue 12 §3 (every LWR4 protocol is one of seed
+000's); ``gaz2014`` stays a named variant.
 
 Hardware effects (defaults): harmonic-drive joint stiffness and reflected motor inertia of the
 order reported for the DLR/KUKA lightweight arms (A. Albu-Schaeffer, C. Ott, G. Hirzinger, "A
@@ -112,7 +113,7 @@ _FICUCIELLO2015_PEN_M = 0.121318
 
 INERTIAL_SETS: Final[tuple[str, ...]] = ("gaz2014", "ficuciello2015")
 """Names accepted by `description` and by the protocol key ``robot.inertial_set``."""
-DEFAULT_INERTIAL_SET: Final = "gaz2014"
+DEFAULT_INERTIAL_SET: Final = "ficuciello2015"
 """The set a protocol gets unless it sets ``robot.inertial_set`` (the one switch)."""
 
 _SOURCES = {

@@ -327,6 +327,27 @@ class TorquePlant(ArmPlant):
 
     command_kind: CommandKind = "torque"
 
+    def __init__(
+        self,
+        desc: RobotDescription,
+        hardware: HardwareEffects,
+        control_dt_s: float,
+        substeps: int,
+        rng: np.random.Generator,
+        flexible_links: bool = True,
+    ) -> None:
+        """As `ArmPlant`; with rigid joints each drive's inertia rides on its joint.
+
+        The rigid equivalent of the torque-controlled elastic joint keeps the part of the rotor
+        that the torque loop leaves on the link, `Link.drive_inertia_kgm2` = B / (1 + k_T), as
+        MuJoCo armature, and its joint-torque sensor sits behind the drive (at the gear output, as
+        on the LWR): it measures tau_J = tau_d - B / (1 + k_T) qdd.
+        """
+        super().__init__(desc, hardware, control_dt_s, substeps, rng, flexible_links)
+        self._drive = np.zeros(self.n) if hardware.elastic_joints else desc.drive_inertia
+        self.mj_model.dof_armature[self.vadr] = self._drive
+        self._qacc = self.mj_data.qacc
+
     def _actuate(self, command: FloatArray) -> FloatArray:
         tau_d = self._saturate(command)
         if not self.hw.elastic_joints:
@@ -343,8 +364,8 @@ class TorquePlant(ArmPlant):
                 applied, self._sat_lo, self._sat_hi, self.hw.torque_limits, self.vadr, tau_joint,
                 self._qfrc, self._tool_x, self._tool_com, force, self._tool_xfrc,
             )  # fmt: skip
-            self.tau_joint = tau_joint
             mujoco.mj_step(m, d, self.substeps)
+            self.tau_joint = tau_joint - self._drive * self._qacc[self.vidx]  # behind the drive
             return
         self._apply_tool_force(force)
         tau_d = np.empty(self.n)
