@@ -1,0 +1,100 @@
+"""The experiments a reproduction runs: `study` commands on synthetic cohorts (issue 14 §4).
+
+An experiment is a list of `study` command lines (``{out}`` stands for its folder), in a quick
+(reduced cohort) and a full variant. Experiments are shared between the items that read them and
+run once per record; a folder with a ``.done`` marker is reused (a stopped reproduction resumes).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+Argv = tuple[str, ...]
+
+DONE = ".done"
+"""Marker written into an experiment's folder once every step has succeeded."""
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One experiment: its key (the folder name), what it is in words, and its command lines."""
+
+    key: str
+    title: str
+    full: tuple[Argv, ...]
+    quick: tuple[Argv, ...]
+
+    def steps(self, quick: bool) -> tuple[Argv, ...]:
+        """The command lines of the quick or the full variant."""
+        return self.quick if quick else self.full
+
+
+class ExperimentError(RuntimeError):
+    """A step of an experiment exited with an error (its log names it)."""
+
+
+def run_args(protocol: str, *sets: str, report: bool = True) -> tuple[Argv, ...]:
+    """`study run protocols/<protocol>.toml --out {out} --set ...` (and `study report {out}`)."""
+    argv: list[str] = ["run", f"protocols/{protocol}.toml", "--out", "{out}", "--jobs", "2"]
+    for s in sets:
+        argv += ["--set", s]
+    steps: list[Argv] = [tuple(argv)]
+    if report:
+        steps.append(("report", "{out}"))
+    return tuple(steps)
+
+
+def _command(argv: Argv, out: Path) -> list[str]:
+    """The process argv of a `study` command line (niced: the machine is shared)."""
+    args = [a.replace("{out}", str(out)) for a in argv]
+    return [sys.executable, "-c", "from study.cli import app; app()", *args]
+
+
+def _nice() -> None:  # pragma: no cover - runs in the child
+    os.nice(10)
+
+
+def run_experiment(exp: Experiment, root: Path, quick: bool, echo: Callable[[str], None], cwd: Path) -> Path:
+    """Run ``exp`` into ``root/<key>`` unless done already; each step's output goes to its log."""
+    out = root / exp.key
+    if (out / DONE).exists():
+        echo(f"  {exp.key}: reused ({out})")
+        return out
+    logs = root / "logs"
+    logs.mkdir(parents=True, exist_ok=True)
+    steps = exp.steps(quick)
+    for i, argv in enumerate(steps):
+        if argv[0] == "run" and (out / "results.csv").exists():
+            continue  # a finished run left by a stopped reproduction
+        if argv[:2] == ("stability", "region") and (out / "region.csv").exists():
+            continue
+        log = logs / f"{exp.key}-{i + 1}.log"
+        started = time.monotonic()
+        echo(f"  {exp.key} [{i + 1}/{len(steps)}]: study {' '.join(argv).replace('{out}', str(out))}")
+        with log.open("w") as fh:
+            code = subprocess.call(
+                _command(argv, out), stdout=fh, stderr=subprocess.STDOUT, cwd=cwd, preexec_fn=_nice
+            )
+        echo(f"    done in {time.monotonic() - started:.0f} s (exit {code}, log {log})")
+        if code not in (0, 1):  # 1: a run with failed trials, still judged
+            raise ExperimentError(f"{exp.key}: `study {' '.join(argv)}` exited {code}; see {log}")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / DONE).write_text("ok\n")
+    return out
+
+
+def run_all(
+    experiments: Sequence[Experiment], root: Path, quick: bool, echo: Callable[[str], None], cwd: Path
+) -> dict[str, Path]:
+    """Run every experiment in turn; the folder of each by key."""
+    folders: dict[str, Path] = {}
+    for n, exp in enumerate(experiments, 1):
+        echo(f"[{n}/{len(experiments)}] {exp.title}")
+        folders[exp.key] = run_experiment(exp, root, quick, echo, cwd)
+    return folders
