@@ -2,36 +2,98 @@
 
 from __future__ import annotations
 
+import functools
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
-import pandas as pd
 import typer
 
-from study.protocols_cli import app as protocols_app
-from study.robots.cli import app as robot_app
-from study.stability.cli import app as stability_app
-from study.stability.cli_region import app as stability_region_app
-from study.stability.cli_robot import app as stability_robot_app
-from study.studies.catalog import Catalog
-from study.studies.latin import Balance
-from study.subjects.cli import app as subjects_app
+from study.cli_lazy import LazyCommand, LazyGroup
+
+if TYPE_CHECKING:  # the heavy modules are imported by the commands that use them (issue 13)
+    import pandas as pd
+
+    from study.studies.catalog import Catalog
+    from study.studies.latin import Balance
+
+_SETTINGS: dict[str, Any] = {"rich_markup_mode": None, "add_completion": False}
+
+
+@functools.cache
+def _subjects_app() -> typer.Typer:
+    """`study subjects`: the sampling commands of study.subjects.cli and the study folder's
+    participant commands defined here (registered once)."""
+    from study.subjects.cli import app as subjects_app
+
+    subjects_app.command("add")(subjects_add)
+    subjects_app.command("export-key")(subjects_export_key)
+    return subjects_app
+
+
+@functools.cache
+def _stability_app() -> typer.Typer:
+    """`study stability` with its `robot` and `region` sub-commands."""
+    from study.stability.cli import app as stability_app
+    from study.stability.cli_region import app as stability_region_app
+    from study.stability.cli_robot import app as stability_robot_app
+
+    stability_app.add_typer(stability_robot_app)
+    stability_app.add_typer(stability_region_app)
+    return stability_app
+
+
+def _identify() -> Any:
+    from study.identify_cli import identify
+
+    return identify
+
+
+def _check() -> Any:
+    from study.stability.cli_check import check
+
+    return check
+
+
+def _protocols_app() -> typer.Typer:
+    from study.protocols_cli import app
+
+    return app
+
+
+def _robot_app() -> typer.Typer:
+    from study.robots.cli import app
+
+    return app
+
+
+def _reproduce() -> Any:
+    from study.reproduce.cli import reproduce_command
+
+    return reproduce_command
+
+
+class _Commands(LazyGroup):
+    """The `study` group: the sub-commands below are imported only when they run."""
+
+    settings = _SETTINGS
+    lazy = {
+        "identify": LazyCommand(_identify),
+        "check": LazyCommand(_check),
+        "subjects": LazyCommand(_subjects_app, "Synthetic subjects: sample and print cohorts."),
+        "protocols": LazyCommand(_protocols_app, "The protocols: a list, or one in words."),
+        "robot": LazyCommand(_robot_app, "Robot models: apparent inertia and other properties."),
+        "stability": LazyCommand(_stability_app, "Stability design of seed 001: minimum admittance damping."),
+        "reproduce": LazyCommand(_reproduce),
+    }
+
 
 app = typer.Typer(
-    rich_markup_mode=None,
+    cls=_Commands,
     help="phri-study: run physical human-robot interaction studies in simulation.",
     no_args_is_help=True,
-    add_completion=False,
+    **_SETTINGS,
 )
-app.add_typer(subjects_app, name="subjects", help="Synthetic subjects: sample and print cohorts.")
-app.add_typer(protocols_app, name="protocols", help="The protocols: a list, or one in words.")
-app.add_typer(robot_app, name="robot", help="Robot models: apparent inertia and other properties.")
-app.add_typer(
-    stability_app, name="stability", help="Stability design of seed 001: minimum admittance damping."
-)
-stability_app.add_typer(stability_robot_app)
-stability_app.add_typer(stability_region_app)
 
 
 def _fail(message: str, code: int = 2) -> None:
@@ -163,6 +225,8 @@ def demo(
     """Main job on the defaults: a small writing study (3 subjects x var, hconst, lconst)."""
     import shutil
 
+    import pandas as pd
+
     path = Path(__file__).resolve().parent.parent / "protocols" / "writing-task.toml"
     if not path.exists():
         _fail(f"{path} not found: run the demo from a checkout of phri-study")
@@ -224,7 +288,7 @@ def _run_study(folder: Path, jobs: int, executor: str, scheduler: str | None) ->
 
 def _study_counts(folder: Path) -> str:
     """``12 of 45 trials done and kept; ... resume with `study run STUDY```, after a stop."""
-    from study.studies.catalog import FINISHED
+    from study.studies.catalog import FINISHED, Catalog
 
     cat = Catalog.open(folder / "catalog.sqlite")
     try:
@@ -285,6 +349,8 @@ def schedule(
     ] = False,
 ) -> None:
     """Print the run sheet per session (blinded condition codes), or its counterbalancing."""
+    import pandas as pd
+
     from study.studies.enrolment import balance_of
 
     cat = _catalog(study)
@@ -310,6 +376,8 @@ def schedule(
 
 def _balance_text(b: Balance) -> str:
     """The balance report: counts per position, carry-over counts, and the verdict."""
+    import pandas as pd
+
     labels = sorted(b.positions, key=lambda c: (len(c), c))
     width = len(next(iter(b.positions.values()), []))
     positions = pd.DataFrame(
@@ -351,6 +419,8 @@ def status(
     """Progress per session and condition code (integer trial counts) and the totals."""
     import json
 
+    import pandas as pd
+
     from study.studies.catalog import STATUSES
     from study.studies.progress import progress
 
@@ -381,7 +451,6 @@ def status(
             typer.echo(f"being run by pid {holder}")
 
 
-@subjects_app.command("add")
 def subjects_add(
     study: Annotated[Path, typer.Argument(help="Study folder")],
     name: Annotated[str, typer.Option("--name", help="Participant's name (kept only in the registry)")],
@@ -412,12 +481,13 @@ def subjects_add(
     )
 
 
-@subjects_app.command("export-key")
 def subjects_export_key(
     study: Annotated[Path, typer.Argument(help="Study folder")],
     csv: Annotated[Path | None, typer.Option("--csv", help="Write the key to this CSV")] = None,
 ) -> None:
     """The only way to link pseudonyms to participants: print (or export) the key."""
+    import pandas as pd
+
     from study.studies.registry import export_key
 
     if not (study / "catalog.sqlite").exists():
@@ -587,12 +657,6 @@ def bench(
     typer.echo(f"\nstability design (issue 10)\n{'what':<84} {'figure':>8} {'floor':>8} {'target':>9}")
     for d in design_bench():
         typer.echo(f"{d.name:<84} {d.figure:>6.2f} {d.unit:<1} {d.floor:>6.2f} {d.unit:<1} {d.target:>9}")
-
-
-from study.identify_cli import identify as _identify  # noqa: E402
-
-app.command(name="identify")(_identify)
-app.command(name="check")(__import__("study.stability.cli_check", fromlist=["check"]).check)
 
 
 def main() -> None:  # pragma: no cover

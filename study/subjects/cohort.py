@@ -31,7 +31,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy.special import ndtr, ndtri
 
 from study.subjects.errors import CohortError, SubjectError
 from study.subjects.params import SubjectParams
@@ -78,6 +77,8 @@ class Distribution:
         if sd == 0.0:
             z = mu
         else:
+            from scipy.special import ndtr, ndtri  # on use: scipy.special costs ~0.2 s of startup
+
             c_lo, c_hi = float(ndtr((lo - mu) / sd)), float(ndtr((hi - mu) / sd))
             z = mu + sd * float(ndtri(c_lo + u * (c_hi - c_lo)))
             z = min(max(z, lo), hi)

@@ -1,0 +1,65 @@
+"""Startup (issue 13): the `study` command imports the heavy libraries only when a command needs
+them. Each check runs in a fresh interpreter and reads its sys.modules."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+HEAVY = ("control", "matplotlib", "scipy.signal", "scipy.optimize", "pandas", "rerun")
+
+
+def _loaded_after(code: str) -> set[str]:
+    """The HEAVY modules in sys.modules after running ``code`` in a new interpreter."""
+    probe = f"import json, sys\n{code}\nprint(json.dumps([m for m in {list(HEAVY)!r} if m in sys.modules]))"
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    return set(json.loads(out.stdout.strip().splitlines()[-1]))
+
+
+def test_importing_the_cli_imports_no_heavy_library() -> None:
+    assert _loaded_after("import study.cli") == set()
+
+
+def test_the_probe_sees_a_heavy_import() -> None:
+    """The check above can fail: a sub-command's module imported eagerly is seen."""
+    assert "pandas" in _loaded_after("import study.cli\nimport study.identify_cli")
+
+
+def test_a_trial_runs_without_python_control_scipy_signal_matplotlib_or_rerun() -> None:
+    """What `study run` of one trial imports: pandas for results.csv, none of the others."""
+    loaded = _loaded_after(
+        "import study.cli, study.runner\nfrom study.control.safety import HighPass\nHighPass(2.0, 1e-3)\n"
+    )
+    assert loaded <= {"pandas"}
+
+
+def test_help_lists_every_command_and_loads_each_on_use() -> None:
+    from typer.testing import CliRunner
+
+    from study.cli import app
+
+    runner = CliRunner()
+    shown = runner.invoke(app, ["--help"]).output
+    commands = ["run", "demo", "plan", "schedule", "status", "report", "power", "replay", "bench",
+                "identify", "check", "subjects", "protocols", "robot", "stability"]  # fmt: skip
+    listed = [line.split()[0] for line in shown.split("Commands:")[1].splitlines() if line.strip()]
+    assert listed == commands
+    for group, sub in [("subjects", "export-key"), ("subjects", "add"), ("stability", "region"),
+                       ("stability", "robot")]:  # fmt: skip
+        for _ in range(2):  # a second app() in the same process: each sub-command once
+            text = runner.invoke(app, [group, "--help"]).output
+            assert text.count(f"  {sub} ") == 1, text
+
+
+@pytest.mark.parametrize("name", ["nosuch", "stabilty"])
+def test_an_unknown_command_is_refused(name: str) -> None:
+    from typer.testing import CliRunner
+
+    from study.cli import app
+
+    result = CliRunner().invoke(app, [name])
+    assert result.exit_code == 2
+    assert "No such command" in result.output
