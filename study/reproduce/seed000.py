@@ -531,7 +531,7 @@ ITEMS = (
         ),
         "peak velocity within ±10 % of the reference's pi 0.2 / (2 4) = 0.0785 m/s",
         fig6,
-        ("one-dof/report/fig_one_dof_response.png",),
+        ("one-dof/report/fig_one_dof.png",),
     ),
     Item(
         "Fig. 7",
