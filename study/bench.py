@@ -354,7 +354,7 @@ def trial_bench(study_wall: bool = False, writing_s: float = 30.0) -> list[Desig
         DesignRow("study run of a 1 s force-step trial, wall (floor: python with numpy, mujoco, pin, numba)",
                   float(np.median(run_walls)), _python_wall(["-c", "import numpy, mujoco, pinocchio, numba"]),
                   "s", "< 1.5 s"),
-        DesignRow("writing trial's files per simulated s, default [logging] (floor: 11 raw float64 at 1 kHz)",
+        DesignRow("writing trial's files per simulated s, default [logging] (indexed; floor: 11 f8 at 1 kHz)",
                   bytes_per_s / 1e3, RAW_METRIC_NUMBERS * 8.0, "kB", "<= 250 kB"),
     ]  # fmt: skip
     if study_wall:

@@ -67,11 +67,11 @@ def test_the_lean_default_log_gives_exactly_the_metrics_of_the_full_rate_log(tmp
         subjects = sample_subjects(proto, resolve_cohort(proto))
         out = run_trial(next(trials(proto, subjects)), log_path=tmp_path / f"{name}.mcap")
         log = read_trial_log(tmp_path / f"{name}.mcap")
-        assert log.metadata is not None and log.metadata.slow_decimation == (10 if name == "lean" else 1)
+        assert log.metadata is not None and log.metadata.slow_decimation == (50 if name == "lean" else 1)
         assert len(log["/tool/pose"]) == len(out.frame)
         scores[name] = metrics_from_log(tmp_path / f"{name}.mcap", proto, subjects)
         scores[f"{name}-runner"] = {k: float(out.row[k]) for k in TaskMetrics.__dataclass_fields__}  # type: ignore[arg-type]
-    assert len(read_trial_log(tmp_path / "lean.mcap")["/joint_states"]) == -(-len(out.frame) // 10)
+    assert len(read_trial_log(tmp_path / "lean.mcap")["/joint_states"]) == -(-len(out.frame) // 50)
     np.testing.assert_equal(scores["full-runner"], scores["lean-runner"])  # the same trial (nan == nan)
     assert scores["lean"]["path_length_m"] > 0.05  # the pen drew
     for name in TaskMetrics.__dataclass_fields__:

@@ -156,8 +156,8 @@ def test_run_writes_mcap_logs_that_read_back_and_replay(tmp_path: Path) -> None:
     again = to_recorder_frame(log)
     assert len(again) == len(series)
     np.testing.assert_allclose(again["vx_m_s"], series["vx_m_s"], rtol=1e-6, atol=1e-9)
-    # the estimate is a slow topic (one step in logging.slow_decimation = 10), held in between
-    np.testing.assert_allclose(again["fx_hat_n"][::10], series["fx_hat_n"][::10], rtol=1e-6, atol=1e-9)
+    # the estimate is a slow topic (one step in logging.slow_decimation = 50), held in between
+    np.testing.assert_allclose(again["fx_hat_n"][::50], series["fx_hat_n"][::50], rtol=1e-6, atol=1e-9)
     rrd = tmp_path / "trial.rrd"
     result = runner.invoke(app, ["replay", str(out / "trials" / f"{tid}.mcap"), "--save", str(rrd)])
     assert result.exit_code == 0, result.output

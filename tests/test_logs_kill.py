@@ -18,6 +18,7 @@ from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 
 from study.logs import TrialLogMetadata, TrialLogWriter, read_trial_log
+from study.logs.writer import SLOW_DECIMATION
 
 WRITER = textwrap.dedent(
     """
@@ -48,7 +49,7 @@ def test_killed_writer_leaves_a_readable_prefix(tmp_path: Path) -> None:
     proc = subprocess.Popen([sys.executable, "-c", WRITER, str(path)])
     try:
         deadline = time.monotonic() + 60
-        while not (path.exists() and path.stat().st_size > 60_000) and time.monotonic() < deadline:
+        while not (path.exists() and path.stat().st_size > 250_000) and time.monotonic() < deadline:
             time.sleep(0.05)
             assert proc.poll() is None, "writer exited early"
     finally:
@@ -72,19 +73,20 @@ def test_killed_writer_leaves_a_readable_prefix(tmp_path: Path) -> None:
                     steps.append(decode[record.channel_id](record.data))  # type: ignore[misc]
         except McapError:
             pass
-    assert len(steps) > 10
-    for k, msg in enumerate(steps):  # a slow topic: one step in 10 (the writer's default)
-        assert msg.position == [float(10 * k)] * 7
+    d = SLOW_DECIMATION
+    assert len(steps) > 5
+    for k, msg in enumerate(steps):  # a slow topic: one step in d (the writer's default, 50)
+        assert msg.position == [float(d * k)] * 7
 
     log = read_trial_log(path)
     assert not log.complete and log.end == {} and log.truncation
     assert log.metadata is not None and log.metadata.trial_id == "killed"
     n = len(log["/tool/pose"])
-    assert len(log["/joint_states"]) == len(steps) == -(-n // 10)
+    assert len(log["/joint_states"]) == len(steps) == -(-n // d)
     slow = log.metadata.slow_topics.split()
     for topic in log.topics:  # whole steps only: every per-step topic has the same prefix
         if topic != "/task/events":
-            assert len(log[topic]) == (-(-n // 10) if topic in slow else n), topic
+            assert len(log[topic]) == (-(-n // d) if topic in slow else n), topic
     np.testing.assert_array_equal(log["/tool/pose"]["pose.position.y"], 2.0 * np.arange(n))
     np.testing.assert_allclose(log["/controller/state"]["t_s"], np.arange(n) * 1e-3, atol=1e-12)
     assert log["/task/events"]["name"].tolist() == ["start"]

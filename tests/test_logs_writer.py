@@ -19,6 +19,7 @@ from study.logs import TrialLogMetadata, TrialLogWriter, read_trial_log, to_reco
 from study.logs.blocks import rotation_to_quaternion
 from study.logs.exceptions import LogFormatError, LogWriteError
 from study.logs.schemas import TOPICS
+from study.logs.writer import SLOW_DECIMATION
 from study.sim.recorder import COLUMNS
 
 FAST = ("/tool/pose", "/tool/twist", "/tool/wrench/applied", "/controller/state", "/task/reference")
@@ -91,7 +92,8 @@ def _write(
     slow_decimation: int = 1,
     message_indexes: bool = True,
 ) -> Path:
-    """The steps ``s`` logged (at full rate with message indexes unless told otherwise)."""
+    """The steps ``s`` logged (at full rate with message indexes in 64 kB chunks unless told
+    otherwise)."""
     with TrialLogWriter(
         path,
         META,
@@ -100,6 +102,7 @@ def _write(
         law="impedance",
         slow_decimation=slow_decimation,
         message_indexes=message_indexes,
+        chunk_size=64 * 1024,
     ) as w:
         w.event(0.0, "start", "subject S01")
         for k in range(len(s["t_s"])):
@@ -252,7 +255,7 @@ def test_rerun_mcap_check_full(log_path: Path) -> None:
 
 @pytest.fixture(scope="module")
 def lean_path(tmp_path_factory: pytest.TempPathFactory, steps: dict[str, np.ndarray]) -> Path:
-    """The writer's defaults: slow topics on one step in 10, no message indexes."""
+    """The writer's defaults: slow topics on one step in SLOW_DECIMATION (50), message indexes."""
     path = tmp_path_factory.mktemp("lean") / "trial.mcap"
     with TrialLogWriter(path, META, NAMES, law="impedance") as w:
         for k in range(len(steps["t_s"])):
@@ -267,7 +270,8 @@ def test_default_log_keeps_the_fast_topics_at_every_step_and_the_slow_ones_at_on
 ) -> None:
     log = read_trial_log(lean_path)
     assert log.complete and log.metadata is not None
-    assert log.metadata.slow_decimation == 10 and log.metadata.slow_topics == SLOW
+    d = SLOW_DECIMATION
+    assert d == 50 and log.metadata.slow_decimation == d and log.metadata.slow_topics == SLOW
     for topic in (
         "/tool/pose",
         "/tool/twist",
@@ -277,32 +281,63 @@ def test_default_log_keeps_the_fast_topics_at_every_step_and_the_slow_ones_at_on
     ):
         np.testing.assert_allclose(log[topic]["t_s"], steps["t_s"], atol=1e-12)
     for topic in SLOW.split():
-        np.testing.assert_allclose(log[topic]["t_s"], steps["t_s"][::10], atol=1e-12)  # steps 0, 10, ...
+        np.testing.assert_allclose(log[topic]["t_s"], steps["t_s"][::d], atol=1e-12)  # steps 0, 50, ...
     js = log["/joint_states"]
-    np.testing.assert_array_equal(js[[f"position.{n}" for n in NAMES]], steps["q"][::10])
-    np.testing.assert_array_equal(log["/subject/state"]["sigma"], steps["sigma"][::10])
+    np.testing.assert_array_equal(js[[f"position.{n}" for n in NAMES]], steps["q"][::d])
+    np.testing.assert_array_equal(log["/subject/state"]["sigma"], steps["sigma"][::d])
     frame = to_recorder_frame(log)
     assert len(frame) == 1000
     np.testing.assert_array_equal(frame[["x_m", "y_m", "z_m"]], steps["x"])
     np.testing.assert_array_equal(frame["vibration_index"], steps["vibration_index"])
-    # the estimate held from its last message: rows 10..19 carry step 10's
+    # the estimate held from its last message: rows 50..99 carry step 50's
     np.testing.assert_array_equal(
-        frame[["fx_hat_n", "fy_hat_n", "fz_hat_n"]], np.repeat(steps["f_estimated"][::10], 10, 0)
+        frame[["fx_hat_n", "fy_hat_n", "fz_hat_n"]], np.repeat(steps["f_estimated"][::d], d, 0)
     )
     assert log["/task/events"]["name"].tolist() == ["pen_down"]
 
 
-def test_default_log_reads_with_the_mcap_reader_without_message_indexes(lean_path: Path) -> None:
+def test_default_log_reads_with_the_mcap_reader_and_indexes_every_message(lean_path: Path) -> None:
     with open(lean_path, "rb") as f:
         reader = make_reader(f, validate_crcs=True)
         summary = reader.get_summary()
         assert summary is not None and summary.statistics is not None
-        assert all(not c.message_index_offsets for c in summary.chunk_indexes)
+        assert summary.chunk_indexes and all(c.message_index_offsets for c in summary.chunk_indexes)
         counts: dict[str, int] = {}
         for _, channel, _ in reader.iter_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
-    assert counts == {**dict.fromkeys(FAST, 1000), **dict.fromkeys(SLOW.split(), 100), "/task/events": 1}
+    assert counts == {**dict.fromkeys(FAST, 1000), **dict.fromkeys(SLOW.split(), 20), "/task/events": 1}
     assert summary.statistics.message_count == sum(counts.values())
+
+
+def _rosbags_counts(path: Path) -> tuple[dict[str, int], dict[str, int]]:
+    """(messages rosbags' rosbag2 MCAP storage yields per topic, the counts it reports)."""
+    from rosbags.rosbag2.storage_mcap import McapReader
+
+    reader = McapReader(path)
+    reader.open()
+    try:
+        got: dict[str, int] = {}
+        for conn, _, _ in reader.messages(reader.connections):
+            got[conn.topic] = got.get(conn.topic, 0) + 1
+        return got, {c.topic: c.msgcount for c in reader.connections}
+    finally:
+        reader.close()
+
+
+def test_rosbags_reads_every_message_of_the_default_log(lean_path: Path) -> None:
+    got, reported = _rosbags_counts(lean_path)
+    expected = {**dict.fromkeys(FAST, 1000), **dict.fromkeys(SLOW.split(), 20), "/task/events": 1}
+    assert got == reported == expected
+
+
+def test_rosbags_finds_no_message_without_message_indexes(
+    tmp_path: Path, steps: dict[str, np.ndarray]
+) -> None:
+    """Why the default writes them: rosbags 0.11 counts a chunk's messages per channel from its
+    Message Index records and skips a chunk with none (a change in rosbags shows here)."""
+    path = _write(tmp_path / "no-index.mcap", steps, message_indexes=False)
+    got, reported = _rosbags_counts(path)
+    assert got == {} and reported["/tool/pose"] == 1000
 
 
 @pytest.mark.skipif(shutil.which("rerun") is None, reason="rerun CLI not installed")

@@ -47,6 +47,6 @@ def test_killed_trial_leaves_a_readable_prefix_and_no_final_log(tmp_path: Path) 
     log = read_trial_log(tmp[0])
     assert not log.complete
     joints = log.topics["/joint_states"]
-    assert len(joints) > 100
+    assert len(joints) > 20  # >= 200 kB of steps, /joint_states on one in logging.slow_decimation = 50
     t = joints["t_s"].to_numpy() if "t_s" in joints else joints.iloc[:, 0].to_numpy()
     assert (t[1:] > t[:-1]).all()  # a clean prefix of whole steps

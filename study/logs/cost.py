@@ -15,7 +15,7 @@ from study.logs.writer import TrialLogWriter
 def log_cost_per_step_us(steps: int = 5000, n_joints: int = 7, blocks: int = 5) -> float:
     """Median over ``blocks`` runs of the wall time per `TrialLogWriter.append` [us], chunks,
     compression and disk writes included (every topic, a 7-joint arm, decimation 1, the slow
-    topics at the writer's default `SLOW_DECIMATION`, no message indexes). Closing
+    topics at the writer's default `SLOW_DECIMATION`, its default message indexes). Closing
     (summary, footer, fsync: a few ms once per trial) is not included."""
     rng = np.random.default_rng(0)
     q, x = rng.normal(size=n_joints), rng.normal(size=3)

@@ -52,8 +52,19 @@ _NAN3 = np.full(3, np.nan)
 _NAN33 = np.full((3, 3), np.nan)
 
 
-SLOW_DECIMATION = 10
-"""Default: the slow topics (`TrialLogWriter`) on one logged step in 10 (100 Hz at 1 kHz)."""
+SLOW_DECIMATION = 50
+"""Default: the slow topics (`TrialLogWriter`) on one logged step in 50 (20 Hz at 1 kHz).
+
+With the message indexes rosbags needs (16 uncompressed bytes per message) the 1 kHz fast topics
+alone take ~230 kB per simulated second; the slow topics at 20 Hz keep a writing trial's log
+under the 250 kB/s of issue 13 (docs/log-format.md, "The `[logging]` protocol table")."""
+
+CHUNK_SIZE = 256 * 1024
+"""Default uncompressed chunk size [bytes]: ~400 steps of a 7-joint arm, what a killed process
+loses at most (larger chunks compress no better: docs/log-format.md)."""
+
+COMPRESSION_LEVEL = 3
+"""Default zstd level of the chunks (3: 1.3 kB/s smaller than 1 for +0.6 us per step)."""
 
 
 @dataclass(frozen=True)
@@ -91,6 +102,9 @@ class TrialLogWriter:
         reference: Write ``/task/reference`` (False for a task without a reference path).
         chunk_size: Target uncompressed chunk size [bytes]; a killed process loses at most one.
         compression_level: zstd level of the chunks (0: uncompressed).
+        slow_decimation: The slow topics on one logged step in N (`SLOW_DECIMATION`).
+        message_indexes: Write a Message Index per channel after each chunk (rosbags' rosbag2
+            reader finds no message without them; 16 bytes per message).
 
     Use as a context manager, or call `close` in a ``finally``: leaving the ``with`` block
     normally closes the log as complete, leaving it by an exception closes it as incomplete.
@@ -105,10 +119,10 @@ class TrialLogWriter:
         law: str = "",
         subject: bool = True,
         reference: bool = True,
-        chunk_size: int = 64 * 1024,
-        compression_level: int = 1,
+        chunk_size: int = CHUNK_SIZE,
+        compression_level: int = COMPRESSION_LEVEL,
         slow_decimation: int = SLOW_DECIMATION,
-        message_indexes: bool = False,
+        message_indexes: bool = True,
     ) -> None:
         if decimation < 1:
             raise LogWriteError(f"decimation must be >= 1, got {decimation}")

@@ -443,11 +443,11 @@ class LoggingSpec:
     slow_decimation: int = param(
         "The slow topics (/joint_states, /tool/wrench/estimated, /subject/state) on one logged step "
         "in N; the others, which the metrics read, on every step",
-        10,
+        50,
         ge=1,
     )
     message_indexes: bool = param(
-        "Write MCAP message indexes (16 bytes per message; rosbags' rosbag2 reader needs them)", False
+        "Write MCAP message indexes (16 bytes per message; rosbags' rosbag2 reader needs them)", True
     )
     csv: bool = param("Also write trials/<id>.csv, the runner's time series (the MCAP holds it)", False)
 
