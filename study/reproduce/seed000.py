@@ -657,9 +657,10 @@ ITEMS = (
         ("writing-task",),
         (
             Quote(
-                403,
-                "Table I: time var < hconst (p = 0.0062); length var < lconst (p = 0.0094), hconst < "
-                "lconst (p = 0.0313)",
+                481,
+                "The most relevant result of Table I is that the variable impedance (var) guarantees the "
+                "best performance for accuracy, execution time, and effort of the operator (see also Figs. "
+                "15 and 16)",
             ),
             H_QUOTE,
         ),

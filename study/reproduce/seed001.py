@@ -659,7 +659,7 @@ ITEMS = (
                 "An example of sector nonlinearity F_h(x, t) obtained with b1 = 600, b2 = 103.3, b3 "
                 "= 115, a = 100",
             ),
-            Quote(222, "for x in [-0.3, 0.3] the human arm stiffness has been bounded between 80x and 300x"),
+            Quote(214, "for x in [-0.3, 0.3] the human arm stiffness has been bounded between 80x and 300x"),
         ),
         "alpha and beta within ±10 %",
         fig4,
@@ -676,7 +676,7 @@ ITEMS = (
                 "by a mass M_x = 2 Kg and a reaction time tau = 100 ms",
             ),
             Quote(
-                256,
+                252,
                 "the Nyquist plot is tangent to the disk (Figure 5(d)), corresponding to a damping "
                 "of 32 Ns/m",
             ),
@@ -690,7 +690,7 @@ ITEMS = (
         ("identification",),
         (
             Quote(
-                470,
+                490,
                 "Table 3: K_xx, K_yy, K_xy, K_yx of three subjects at P1..P5 (e.g. subject 1, P3: "
                 "297.98, 18.64, "
                 "-142.18, -129.71 N/m)",
@@ -707,7 +707,8 @@ ITEMS = (
         (
             Quote(
                 504,
-                "F_x: b1 9900.0 / 2047.7, b2 -20851.0 / -477.7, b3 11168.0 / 321.0, a 266.0; F_y: "
+                "Table 4: Results of human arm model averaged on the three subjects. F_x: b1 9900.0 / "
+                "2047.7, b2 -20851.0 / -477.7, b3 11168.0 / 321.0, a 266.0; F_y: "
                 "b1 954.6 / 876.8, "
                 "b2 -1766.7 / -124.1, b3 823.7 / 10.5, a 50.0 (P1,P3,P5 / P2,P3,P4)",
             ),
@@ -736,7 +737,7 @@ ITEMS = (
         ("identification",),
         (
             Quote(
-                557,
+                535,
                 "the ellipsoid corresponding to posture P_1 has a principal axis with a length that "
                 "is definitely "
                 "greater with respect to the other ones",
@@ -752,7 +753,7 @@ ITEMS = (
         ("identification",),
         (
             Quote(
-                455,
+                457,
                 "the force predicted by the human arm model is in good accordance with the five "
                 "experimentally "
                 "recorded force reactions ... a delay of 100 ms, representing the reaction time, has "
@@ -773,7 +774,11 @@ ITEMS = (
                 "Human arm stiffness model for a linear path along positions P_1, P_3, P_5 (sigma = "
                 "0, black; sigma = 1, gray)",
             ),
-            Quote(504, "Table 4, F_x along P1, P3, P5: b1 9900.0, b2 -20851.0, b3 11168.0, a 266.0"),
+            Quote(
+                504,
+                "Table 4: Results of human arm model averaged on the three subjects: F_x along P1, P3, "
+                "P5: b1 9900.0, b2 -20851.0, b3 11168.0, a 266.0",
+            ),
         ),
         "mean K_xx along the path within ±50 %",
         fig15,
@@ -785,7 +790,11 @@ ITEMS = (
         ("identification",),
         (
             Quote(595, "Human arm stiffness model for a linear path along positions P_2, P_3, P_4"),
-            Quote(504, "Table 4, F_x along P2, P3, P4: b1 2047.7, b2 -477.7, b3 321.0, a 266.0"),
+            Quote(
+                504,
+                "Table 4: Results of human arm model averaged on the three subjects: F_x along P2, P3, "
+                "P4: b1 2047.7, b2 -477.7, b3 321.0, a 266.0",
+            ),
         ),
         "mean K_xx along the path within ±50 %",
         fig16,
@@ -797,7 +806,7 @@ ITEMS = (
         ("identification",),
         (
             Quote(
-                560,
+                557,
                 "Using a combination of the two models, the behaviour of the stiffness along a "
                 "circular path "
                 "(Figure 13) has been also determined (Figure 17)",
@@ -813,7 +822,8 @@ ITEMS = (
         (
             Quote(
                 626,
-                "Table 6: D_x / D_y at 2, 25, 50 kg: P1 174/35, 266/60, 705/85; P3 111/23, 177/42, "
+                "Table 6: Admittance filter gains for the different postures. D_x / D_y at 2, 25, 50 kg: "
+                "P1 174/35, 266/60, 705/85; P3 111/23, 177/42, "
                 "352/56; P5 87/40, "
                 "139/74, 290/98 (1-3-5); P2 58/30, 88/54, 193/71; P3 49/28, 72/41, 160/67; P4 54/42, "
                 "51/77, 179/102 (2-3-4)",
@@ -829,7 +839,7 @@ ITEMS = (
         ("disturbance-41", "disturbance-design"),
         (
             Quote(
-                719,
+                725,
                 "the response of the system to the force disturbance moves from well-damped "
                 "oscillations, when the "
                 "minimum damping ensuring asymptotic stability is applied, to diverging oscillations, "
@@ -846,7 +856,7 @@ ITEMS = (
         ("fig29",),
         (
             Quote(
-                752,
+                749,
                 "these charts give an intuitive representation of the risk of instability "
                 "associated to each zone of "
                 "the robot workspace",
@@ -862,8 +872,9 @@ ITEMS = (
         ("disturbance-41",),
         (
             Quote(
-                727,
-                "D 41.00 / 30.75 / 28.70 / 27.68 N s/m: F_max 6.07 / 4.55 / 4.25 / 4.10 N, W 6.45 / "
+                738,
+                "Table 7: Forces and human effort for different damping values. D 41.00 / 30.75 / 28.70 "
+                "/ 27.68 N s/m: F_max 6.07 / 4.55 / 4.25 / 4.10 N, W 6.45 / "
                 "4.84 / 4.52 / 4.36 J",
             ),
         ),

@@ -1,0 +1,217 @@
+"""`study reproduce`: verdicts computed from claims, and the items' evaluations turning on the
+direction of the results (issue 14 §4).
+
+The references are the seeds' own statements, written into small synthetic result tables here
+(not produced by the code under test): a table that goes the seed's way must be judged so, the
+same table with the direction reversed must be "not reproduced".
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from study.reproduce import seed000, seed001
+from study.reproduce.record import html_page, judge, markdown
+from study.reproduce.verdict import (
+    DIRECTION_ONLY,
+    NOT_REPRODUCED,
+    REPRODUCED,
+    Claim,
+    Evaluation,
+    verdict,
+)
+
+
+def _claim(kind: str, holds: bool) -> Claim:
+    return Claim(kind, "t", "o", "p", holds)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("claims", "expected"),
+    [
+        ([("direction", True), ("magnitude", True)], REPRODUCED),
+        ([("direction", True), ("magnitude", False)], DIRECTION_ONLY),
+        ([("direction", True)], DIRECTION_ONLY),  # no number to compare: never "reproduced"
+        ([("direction", False), ("magnitude", True)], NOT_REPRODUCED),
+        ([("magnitude", False)], NOT_REPRODUCED),
+        ([("magnitude", True)], REPRODUCED),
+        ([], NOT_REPRODUCED),
+    ],
+)
+def test_verdict_rules(claims: list[tuple[str, bool]], expected: str) -> None:
+    assert verdict([_claim(k, h) for k, h in claims]) == expected
+
+
+def test_tolerance_boundary_just_inside_and_outside() -> None:
+    ev = Evaluation()
+    ev.within("inside", 0.764 * 1.2499, 0.764, 0.25)
+    ev.within("outside", 0.764 * 1.2501, 0.764, 0.25)
+    ev.within("below, outside", 0.764 * 0.7499, 0.764, 0.25)
+    ev.within("not a number", float("nan"), 0.764, 0.25)
+    assert [c.holds for c in ev.claims] == [True, False, False, False]
+    ev2 = Evaluation()
+    ev2.below("H", 30.0, 30.0)
+    ev2.below("H", 30.001, 30.0)
+    assert [c.holds for c in ev2.claims] == [True, False]
+
+
+# ----------------------------------------------------------------------------- seed 000, Figs. 6, 7
+def _one_dof(tmp: Path, d5_force: float, d60_force: float, d5_signs: tuple[int, int]) -> dict[str, Path]:
+    """A one-dof results.csv: var between D = 5 and D = 60 in peak force, only D = 5 oscillating."""
+    rows = []
+    for mass, signs in zip(("l1_1", "l5_6"), d5_signs, strict=True):
+        for law, force, sc in (("var", 3.4, 0), ("d5", d5_force, signs), ("d60", d60_force, 0)):
+            rows.append(
+                {
+                    "trial_id": f"s-{law}-{mass}",
+                    "subject": "s",
+                    "condition": f"{law}-{mass}",
+                    "training": False,
+                    "status": "completed",
+                    "max_force_n": force,
+                    "settle_force_sign_changes": sc,
+                    "max_speed_m_s": 0.0785,
+                }  # fmt: skip
+            )
+    folder = tmp / "one-dof"
+    folder.mkdir()
+    pd.DataFrame(rows).to_csv(folder / "results.csv", index=False)
+    return {"one-dof": folder}
+
+
+def test_fig6_fig7_follow_the_direction(tmp_path: Path) -> None:
+    folders = _one_dof(tmp_path, 0.4, 4.6, (3, 6))
+    assert verdict(seed000.fig6(folders).claims) == REPRODUCED
+    assert verdict(seed000.fig7(folders).claims) == REPRODUCED
+
+
+def test_fig6_reversed_forces_is_not_reproduced(tmp_path: Path) -> None:
+    folders = _one_dof(tmp_path, 4.6, 0.4, (3, 6))  # D = 5 pushing harder than D = 60
+    assert verdict(seed000.fig6(folders).claims) == NOT_REPRODUCED
+
+
+def test_fig7_less_oscillation_with_the_heavy_mass_is_not_reproduced(tmp_path: Path) -> None:
+    folders = _one_dof(tmp_path, 0.4, 4.6, (6, 3))  # 000: emphasised at 5.6 kg; here reversed
+    assert verdict(seed000.fig6(folders).claims) == REPRODUCED
+    assert verdict(seed000.fig7(folders).claims) == NOT_REPRODUCED
+
+
+# ----------------------------------------------------------------------------- seed 000, Fig. 3
+def _region(tmp: Path, masses: list[float]) -> dict[str, Path]:
+    dampings = [5.0, 20.0, 60.0]
+    folder = tmp / "region-q0"
+    folder.mkdir()
+    pd.DataFrame(
+        {"axis": "z", "damping_ns_per_m": dampings, "alpha_min": [m / 4.2 for m in masses], "mass_kg": masses,
+         "time_constant_s": [m / d for m, d in zip(masses, dampings, strict=True)], "natural_mass_kg": 4.2}
+    ).to_csv(folder / "region.csv", index=False)  # fmt: skip
+    return {"region-q0": folder}
+
+
+def test_fig3_constant_mass_frontier(tmp_path: Path) -> None:
+    assert verdict(seed000.fig3(_region(tmp_path, [0.5, 0.6, 0.764])).claims) == REPRODUCED
+
+
+def test_fig3_reversed_time_constant_is_not_reproduced(tmp_path: Path) -> None:
+    # T rising with D: a frontier at a mass growing faster than D (5 kg at 60 against 0.1 at 5)
+    assert verdict(seed000.fig3(_region(tmp_path, [0.1, 0.764, 5.0])).claims) == NOT_REPRODUCED
+
+
+# ----------------------------------------------------------------------------- seed 000, Fig. 15
+def _writing(tmp: Path, var_time_s: float) -> dict[str, Path]:
+    rows = []
+    for subject in ("S01", "S02"):
+        for cond, time_s, err in (("var", var_time_s, 0.01), ("hconst", 15.0, 0.008), ("lconst", 11.0, 0.03)):
+            rows.append(
+                {"trial_id": f"{subject}-{cond}", "subject": subject, "condition": cond, "training": False,
+                 "status": "completed", "time_s": time_s, "length_error_m": err}
+            )  # fmt: skip
+    folder = tmp / "writing-task"
+    folder.mkdir()
+    pd.DataFrame(rows).to_csv(folder / "results.csv", index=False)
+    return {"writing-task": folder}
+
+
+def test_fig15_direction(tmp_path: Path) -> None:
+    assert verdict(seed000.fig15(_writing(tmp_path, 12.0)).claims) == REPRODUCED
+
+
+def test_fig15_var_slower_than_hconst_is_not_reproduced(tmp_path: Path) -> None:
+    assert verdict(seed000.fig15(_writing(tmp_path, 16.0)).claims) == NOT_REPRODUCED
+
+
+# ----------------------------------------------------------------------------- seed 001, Fig. 28, Table 7
+def _disturbance(tmp: Path, statuses: list[str], f_max: list[float], work: list[float]) -> dict[str, Path]:
+    conds = ["d100", "d75", "d70", "d67.5"]
+    folder = tmp / "dist"
+    folder.mkdir()
+    pd.DataFrame(
+        {"trial_id": conds, "subject": "scripted", "condition": conds, "training": False, "status": statuses,
+         "damping_ns_per_m": [41.0, 30.75, 28.7, 27.68], "f_max_n": f_max, "work_j": work,
+         "work_nominal_j": [6.07, 4.55, 4.25, 4.10], "stable": [int(s == "completed") for s in statuses]}
+    ).to_csv(folder / "results.csv", index=False)  # fmt: skip
+    return {"disturbance-41": folder, "disturbance-design": folder}
+
+
+def test_fig28_and_table7_as_in_the_seed(tmp_path: Path) -> None:
+    folders = _disturbance(tmp_path, ["completed"] * 3 + ["speed limit"], [6.07, 4.55, 4.25, 4.10],
+                           [6.45, 4.84, 4.52, 4.36])  # fmt: skip
+    assert verdict(seed001.fig28(folders).claims) == REPRODUCED
+    assert verdict(seed001.table7(folders).claims) == REPRODUCED
+
+
+def test_fig28_no_divergence_and_table7_rising_effort_are_not_reproduced(tmp_path: Path) -> None:
+    folders = _disturbance(tmp_path, ["completed"] * 4, [4.10, 4.25, 4.55, 6.07], [4.36, 4.52, 4.84, 6.45])
+    assert verdict(seed001.fig28(folders).claims) == NOT_REPRODUCED
+    assert verdict(seed001.table7(folders).claims) == NOT_REPRODUCED
+
+
+def test_fig28_boundary_a_step_off_is_direction_only(tmp_path: Path) -> None:
+    # 70 % diverges too: the direction holds, the boundary fraction (0.75) is not 001's 0.70
+    folders = _disturbance(tmp_path, ["completed"] * 2 + ["speed limit"] * 2, [6.07, 4.55, 4.25, 4.10],
+                           [6.45, 4.84, 4.52, 4.36])  # fmt: skip
+    assert verdict(seed001.fig28(folders).claims) == DIRECTION_ONLY
+
+
+# ----------------------------------------------------------------------------- seed 001, Figs. 4, 5
+def test_fig4_fig5_in_process_against_the_printed_values() -> None:
+    """Fig. 5: 001 prints 32 N s/m; Fig. 4: the tightest sector of its example lies in [80, 300]."""
+    assert verdict(seed001.fig5({}).claims) == REPRODUCED
+    assert verdict(seed001.fig4({}).claims) == REPRODUCED
+
+
+# ----------------------------------------------------------------------------- the record
+def test_record_one_row_per_item_named_as_the_seed(tmp_path: Path) -> None:
+    png = tmp_path / "f.png"
+    png.write_bytes(b"\x89PNG\r\n\x1a\nfake")
+    judged = [judge(item, Evaluation(), [png]) for item in seed000.ITEMS]
+    md = markdown("t", ["h"], judged, tmp_path)
+    names = ["Fig. 2", "Fig. 3", "Fig. 6", "Fig. 7", "Fig. 9", "Fig. 10", "Fig. 11", "Fig. 12", "Fig. 13",
+             "Fig. 14", "Fig. 15", "Table I", "Fig. 16"]  # fmt: skip
+    rows = [line.split(" | ")[0][2:] for line in md.splitlines() if line.startswith("| ") and " | **" in line]
+    assert rows == names
+    assert all(f"| **{NOT_REPRODUCED}** |" in line for line in md.splitlines() if " | **" in line)
+    page = html_page("t", ["h"], judged)
+    assert "data:image/png;base64," in page and "<img src=" not in page
+    assert [i.name for i in seed001.ITEMS] == [
+        "Fig. 4", "Fig. 5", "Table 3", "Table 4", "Table 5", "Fig. 12", "Fig. 14", "Fig. 15", "Fig. 16",
+        "Fig. 17", "Table 6", "Fig. 28", "Fig. 29", "Table 7",
+    ]  # fmt: skip
+
+
+def test_quotes_are_in_the_seed_near_their_line() -> None:
+    """Every quoted line number points at the seed text (the words are paraphrased with ASCII for
+    formulas, so a distinctive word of the quote is looked for within 3 lines)."""
+    seeds = Path("/work/shared/seeds")
+    if not seeds.exists():
+        pytest.skip("seed texts not available")
+    for module, pattern in ((seed000, "000_*.txt"), (seed001, "001_*.txt")):
+        lines = next(seeds.glob(pattern)).read_text().splitlines()
+        for item in module.ITEMS:
+            for q in item.quotes:
+                words = [w for w in q.text.replace(",", " ").split() if len(w) >= 6 and w.isalpha()]
+                near = " ".join(lines[max(0, q.line - 4) : q.line + 3]).lower()
+                assert any(w.lower() in near for w in words), (item.name, q.line, q.text[:60])
