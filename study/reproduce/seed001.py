@@ -27,7 +27,8 @@ TABLE2_M = {"P1": (0.80, 0.10), "P2": (0.95, 0.0), "P3": (0.95, 0.10), "P4": (0.
 """001 Table 2: x, y [m] of P1..P5 (z = 1.06 m)."""
 
 
-def _identification(postures: tuple[str, ...], n: int) -> tuple[Argv, ...]:
+def _identification(postures: tuple[str, ...], n: int, cycles: int) -> tuple[Argv, ...]:
+    """One identification run per posture (the subject seated for P3), then `study identify`."""
     steps: list[Argv] = []
     for p in postures:
         steps += [
@@ -44,6 +45,8 @@ def _identification(postures: tuple[str, ...], n: int) -> tuple[Argv, ...]:
                 f"subjects.n={n}",
                 "--set",
                 "identification.break_s=1.0",
+                "--set",
+                f"identification.cycles={cycles}",
             )
         ]
     steps.append(("identify", "{out}", "--out", "{out}/identification"))
@@ -54,9 +57,10 @@ EXPERIMENTS = (
     Experiment(
         "identification",
         "arm impedance identification of the cohort of 001 Table 1 (subjects/bascetta2020.toml) at the "
-        "Table 2 postures, sigma 0 and 1, 5 cycles, 1 s breaks (001 Sec. 5.1; Tables 3-5, Figs. 12, 14-16)",
-        full=_identification(("P1", "P2", "P3", "P4", "P5"), 3),
-        quick=_identification(("P1", "P3", "P5"), 1),
+        "Table 2 postures, sigma 0 and 1, 3 cycles (001: 5), 1 s breaks (001 Sec. 5.1; Tables 3-5, "
+        "Figs. 12, 14-16)",
+        full=_identification(("P1", "P2", "P3", "P4", "P5"), 3, 3),
+        quick=_identification(("P1", "P3", "P5"), 1, 3),
     ),
     Experiment(
         "table6",
