@@ -215,3 +215,13 @@ def test_quotes_are_in_the_seed_near_their_line() -> None:
                 words = [w for w in q.text.replace(",", " ").split() if len(w) >= 6 and w.isalpha()]
                 near = " ".join(lines[max(0, q.line - 4) : q.line + 3]).lower()
                 assert any(w.lower() in near for w in words), (item.name, q.line, q.text[:60])
+
+
+def test_docs_file_keeps_the_other_seeds_record() -> None:
+    from study.reproduce.record import merge_docs
+
+    both = merge_docs(merge_docs("", "000", "## A\nold 000"), "001", "## B\n001 text")
+    again = merge_docs(both, "000", "## A\nnew 000")
+    assert "new 000" in again and "old 000" not in again and "001 text" in again
+    assert again.index("new 000") < again.index("001 text")
+    assert again.count("<!-- reproduce 000: begin -->") == 1

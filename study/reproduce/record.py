@@ -57,8 +57,10 @@ def markdown(title: str, header: list[str], judged: list[Judged], rel: Path | No
             )
         lines += [""] + [f"- {_cell(n)}" for n in j.evaluation.notes]
         for f in j.figures:
-            shown = f.relative_to(rel) if rel is not None and f.is_relative_to(rel) else f
-            lines.append(f"\n![{j.item.name}, ours]({shown})")
+            if rel is None:  # the committed copy: the figures stay in the run's record.html
+                lines.append(f"\nOur figure: `{f.parent.name}/{f.name}` (inline in the run's record.html).")
+            elif f.is_relative_to(rel):
+                lines.append(f"\n![{j.item.name}, ours]({f.relative_to(rel)})")
         lines.append("")
     return "\n".join(lines) + "\n"
 
@@ -110,3 +112,19 @@ def html_page(title: str, header: list[str], judged: list[Judged]) -> str:
         out += [_png(f) for f in j.figures if f.exists()]
     out.append("</body></html>")
     return "\n".join(out) + "\n"
+
+
+def merge_docs(existing: str, seed: str, record: str) -> str:
+    """``existing`` (the docs file's text) with the part of ``seed`` replaced by ``record``: each seed's
+    record sits between its own markers, so `--docs` of one seed keeps the other's."""
+    begin, end = f"<!-- reproduce {seed}: begin -->", f"<!-- reproduce {seed}: end -->"
+    block = f"{begin}\n{record.rstrip()}\n{end}\n"
+    if begin in existing and end in existing:
+        head, rest = existing.split(begin, 1)
+        return head + block + rest.split(end, 1)[1].lstrip("\n")
+    intro = (
+        "# Reproduction records\n\nWritten by `study reproduce 000 --docs docs/reproduction.md` and `study "
+        "reproduce 001 --docs docs/reproduction.md` (each replaces its own part); never edited by hand.\n\n"
+    )
+    parts = [b for b in (existing.strip(), block) if b]
+    return (intro if not existing.strip() else "") + "\n\n".join(parts) + "\n"

@@ -11,7 +11,7 @@ from types import ModuleType
 
 from study.reproduce.experiments import run_all
 from study.reproduce.items import Folders, Item
-from study.reproduce.record import Judged, html_page, judge, markdown
+from study.reproduce.record import Judged, html_page, judge, markdown, merge_docs
 from study.reproduce.verdict import Evaluation
 
 SEEDS = {"000": "study.reproduce.seed000", "001": "study.reproduce.seed001"}
@@ -84,5 +84,18 @@ def reproduce(
     (out / "record.html").write_text(html_page(TITLES[seed], header, judged))
     if docs is not None:
         docs.parent.mkdir(parents=True, exist_ok=True)
-        docs.write_text(markdown(TITLES[seed], header, judged, None))
+        existing = docs.read_text() if docs.exists() else ""
+        record = markdown(TITLES[seed], header, judged, None).replace(
+            f"# {TITLES[seed]}", f"## {TITLES[seed]}", 1
+        )
+        docs.write_text(merge_docs(existing, seed, _demote(record)))
     return judged
+
+
+def _demote(record: str) -> str:
+    """Item headings one level down (## -> ###) under the seed's own ## heading in the docs file."""
+    lines = record.splitlines()
+    return (
+        "\n".join(("#" + line) if line.startswith("## ") and i > 0 else line for i, line in enumerate(lines))
+        + "\n"
+    )
