@@ -30,7 +30,7 @@ EXPERIMENTS = (
     Experiment(
         "region-q0",
         "stability region at q0, shaking along z, isotropic mass (000 Sec. V; Figs. 2, 3)",
-        full=(("stability", "region", "--dampings", "5,10,20,40,60", "--jobs", "2", "--out", "{out}"),),
+        full=(("stability", "region", "--dampings", "5,20,40,60", "--jobs", "2", "--out", "{out}"),),
         quick=(("stability", "region", "--dampings", "5,60", "--jobs", "2", "--out", "{out}"),),
     ),
     Experiment(
@@ -47,7 +47,7 @@ EXPERIMENTS = (
                 "--mass",
                 "axis",
                 "--dampings",
-                "5,60",
+                "60",
                 "--jobs",
                 "2",
                 "--out",
@@ -82,14 +82,14 @@ EXPERIMENTS = (
     Experiment(
         "writing-redundancy",
         "writing task, DCI vs manipulability (000 Sec. VII-A/B; Figs. 10, 11, 12)",
-        full=run_args("writing-redundancy", "subjects.n=3", NO_TRAINING),
+        full=run_args("writing-redundancy", "subjects.n=2", NO_TRAINING),
         quick=run_args("writing-redundancy", "subjects.n=1", NO_TRAINING),
     ),
     Experiment(
         "writing-laws",
         "writing task, laws L1-L4 (000 Sec. VII-C; Fig. 13)",
         full=run_args("writing-laws", "subjects.n=3", "protocol.repetitions=1", NO_TRAINING),
-        quick=run_args("writing-laws", "subjects.n=2", "protocol.repetitions=1", NO_TRAINING),
+        quick=run_args("writing-laws", "subjects.n=1", "protocol.repetitions=1", NO_TRAINING),
     ),
     Experiment(
         "writing-task",
