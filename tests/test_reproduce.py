@@ -225,3 +225,18 @@ def test_docs_file_keeps_the_other_seeds_record() -> None:
     assert "new 000" in again and "old 000" not in again and "001 text" in again
     assert again.index("new 000") < again.index("001 text")
     assert again.count("<!-- reproduce 000: begin -->") == 1
+
+
+def test_a_finished_step_is_not_rerun(tmp_path: Path) -> None:
+    from study.reproduce.experiments import _finished
+
+    run = ("run", "protocols/identification.toml", "--out", "{out}/P1")
+    assert not _finished(run, tmp_path)
+    (tmp_path / "P1").mkdir()
+    (tmp_path / "P1" / "results.csv").write_text("trial_id\n")
+    assert _finished(run, tmp_path)
+    region = ("stability", "region", "--out", "{out}")
+    assert not _finished(region, tmp_path)
+    (tmp_path / "region.csv").write_text("axis\n")
+    assert _finished(region, tmp_path)
+    assert not _finished(("report", "{out}"), tmp_path)

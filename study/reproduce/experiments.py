@@ -56,6 +56,17 @@ def _command(argv: Argv, out: Path) -> list[str]:
     return [sys.executable, "-c", "from study.cli import app; app()", *args]
 
 
+def _finished(argv: Argv, out: Path) -> bool:
+    """Whether a `study run` or `study stability region` step has already written its table (both
+    refuse to write into a folder that holds it)."""
+    if "--out" not in argv:
+        return False
+    target = Path(argv[argv.index("--out") + 1].replace("{out}", str(out)))
+    if argv[0] == "run":
+        return (target / "results.csv").exists()
+    return argv[:2] == ("stability", "region") and (target / "region.csv").exists()
+
+
 def _nice() -> None:  # pragma: no cover - runs in the child
     os.nice(10)
 
@@ -70,10 +81,8 @@ def run_experiment(exp: Experiment, root: Path, quick: bool, echo: Callable[[str
     logs.mkdir(parents=True, exist_ok=True)
     steps = exp.steps(quick)
     for i, argv in enumerate(steps):
-        if argv[0] == "run" and (out / "results.csv").exists():
-            continue  # a finished run left by a stopped reproduction
-        if argv[:2] == ("stability", "region") and (out / "region.csv").exists():
-            continue
+        if _finished(argv, out):
+            continue  # a finished step left by a stopped reproduction
         log = logs / f"{exp.key}-{i + 1}.log"
         started = time.monotonic()
         echo(f"  {exp.key} [{i + 1}/{len(steps)}]: study {' '.join(argv).replace('{out}', str(out))}")
