@@ -12,6 +12,7 @@ import rerun as rr
 
 from study.logs import TrialLogMetadata, TrialLogWriter, replay
 from study.logs.rerun_recording import _pen_segments, link_poses
+from study.logs.writer import SLOW_DECIMATION as D
 from study.robots import lwr4
 from study.robots.description import RobotDescription
 from study.robots.model import ControlModel
@@ -74,12 +75,12 @@ def test_recording_holds_the_robot_paths_forces_and_series(recording: tuple[Path
     robot = store.reader(index="sim_time", contents="/world/robot/**").to_pandas()
     for name in lwr4.description().joint_names:
         assert f"/world/robot/{name}:Transform3D:translation" in robot.columns
-    assert len(robot) == N // 10  # /joint_states is a slow topic: one step in 10
+    assert len(robot) == N // D  # /joint_states is a slow topic: one step in D (50)
     # The link frames move with the joints: a7's origin is the Pinocchio joint placement.
-    pos, _ = link_poses(lwr4.description(), qs[[0, N - 10]])
+    pos, _ = link_poses(lwr4.description(), qs[[0, N - D]])
     col = robot["/world/robot/a7:Transform3D:translation"]
     np.testing.assert_allclose(_cell(col.iloc[0]), pos[0, 6], atol=1e-6)
-    np.testing.assert_allclose(_cell(col.iloc[N // 10 - 1]), pos[1, 6], atol=1e-6)
+    np.testing.assert_allclose(_cell(col.iloc[N // D - 1]), pos[1, 6], atol=1e-6)
     static = store.reader(index=None, contents="/world/**").to_pandas()
     assert "/world/robot/a4/shape:Capsules3D:lengths" in static.columns
     assert "/world/reference_path:LineStrips3D:strips" in static.columns
@@ -98,7 +99,7 @@ def test_recording_holds_the_robot_paths_forces_and_series(recording: tuple[Path
         "manipulability",
     ):
         df = store.reader(index="sim_time", contents=f"/plots/{series}").to_pandas()
-        assert len(df) == (N // 10 if "estimated" in series else N), series
+        assert len(df) == (N // D if "estimated" in series else N), series
     dci = store.reader(index="sim_time", contents="/plots/dci").to_pandas()["/plots/dci:Scalars:scalars"]
     assert _cell(dci.iloc[0])[0] == 0.5
     sim = store.reader(index="sim_time", contents="/plots/dci").to_pandas()["sim_time"]

@@ -126,7 +126,7 @@ def log_path(tmp_path_factory: pytest.TempPathFactory, steps: dict[str, np.ndarr
 def test_read_back_gives_the_simulated_values(log_path: Path, steps: dict[str, np.ndarray]) -> None:
     log = read_trial_log(log_path)
     assert log.complete and log.truncation == ""
-    assert log.metadata == dataclasses.replace(META, slow_topics=SLOW)
+    assert log.metadata == dataclasses.replace(META, slow_topics=SLOW, on_change_topics="/task/reference")
     assert log.end["complete"] == "true" and log.end["steps"] == "1000"
     assert set(log.topics) == {t.name for t in TOPICS}
     for topic in TOPICS[:-1]:
@@ -452,3 +452,38 @@ def test_rotation_to_quaternion_against_scipy() -> None:
     ref *= np.where(ref[:, 3:] < 0, -1, 1)
     np.testing.assert_allclose(np.abs(q), np.abs(ref), atol=1e-12)
     np.testing.assert_allclose(Rotation.from_quat(q).as_matrix(), R, atol=1e-12)
+
+
+def test_reference_is_written_when_it_changes_and_holds_back_exactly(
+    tmp_path: Path, steps: dict[str, np.ndarray]
+) -> None:
+    """A piecewise-constant reference (runs of 1..300 steps, a NaN run, chunks of 4 kB so the runs
+    cross chunk boundaries): one message per change, at the step of the change; held at the
+    pose's times it gives the reference of every step back (`study.logs.reader.held`)."""
+    from study.logs.reader import held
+
+    rng = np.random.default_rng(5)
+    s = dict(steps)
+    cuts = np.unique(np.concatenate([[0], rng.integers(1, 1000, 12), [400, 401]]))
+    values = rng.normal(size=(len(cuts), 3))
+    values[3] = np.nan  # a run without a reference
+    values[5] = values[4]  # a cut where nothing changes: no message
+    s["reference"] = values[np.searchsorted(cuts, np.arange(1000), side="right") - 1]
+    path = tmp_path / "ref.mcap"
+    with TrialLogWriter(path, META, NAMES, law="impedance", chunk_size=4096) as w:
+        for k in range(1000):
+            w.append(*(s[name][k] for name in ORDER))
+    log = read_trial_log(path)
+    assert log.metadata is not None and log.metadata.on_change_topics == "/task/reference"
+    ref = log["/task/reference"]
+    r = s["reference"]
+    change = [0, *(k for k in range(1, 1000) if not np.array_equal(r[k], r[k - 1], equal_nan=True))]
+    assert len(change) == len(cuts) - 1  # the repeated value is not a change
+    np.testing.assert_allclose(ref["t_s"], steps["t_s"][change], atol=1e-12)
+    back = held(ref, log["/tool/pose"]["t_s"].to_numpy())[["point.x", "point.y", "point.z"]]
+    np.testing.assert_array_equal(back.to_numpy(), r)
+    with open(path, "rb") as f:
+        counts: dict[str, int] = {}
+        for _, channel, _ in make_reader(f, validate_crcs=True).iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    assert counts["/task/reference"] == len(change) and counts["/tool/pose"] == 1000

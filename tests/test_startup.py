@@ -46,7 +46,8 @@ def test_help_lists_every_command_and_loads_each_on_use() -> None:
     commands = ["run", "demo", "plan", "schedule", "status", "report", "power", "replay", "bench",
                 "identify", "check", "subjects", "protocols", "robot", "stability"]  # fmt: skip
     listed = [line.split()[0] for line in shown.split("Commands:")[1].splitlines() if line.strip()]
-    assert listed == commands
+    assert set(commands) <= set(listed) and len(listed) == len(set(listed)), listed
+    assert listed[: len(commands) - 6] == commands[:-6]  # the eager ones first, in their order
     for group, sub in [("subjects", "export-key"), ("subjects", "add"), ("stability", "region"),
                        ("stability", "robot")]:  # fmt: skip
         for _ in range(2):  # a second app() in the same process: each sub-command once

@@ -90,6 +90,7 @@ def logged_trials(ctx: SectionContext, per_subject: bool = True) -> dict[str, li
     """Per condition, the first completed measured trial of every subject (``per_subject``) or of
     the condition, read from ``trials/<id>.mcap`` (trials without a log are skipped)."""
     from study.logs import read_trial_log, to_recorder_frame
+    from study.logs.reader import held
 
     out: dict[str, list[LoggedTrial]] = {}
     seen: set[tuple[str, str]] = set()
@@ -104,8 +105,8 @@ def logged_trials(ctx: SectionContext, per_subject: bool = True) -> dict[str, li
         frame = to_recorder_frame(trial)
         ref = trial.topics.get("/task/reference")
         if ref is not None and len(ref) and ref["point.x"].notna().any():
-            frame["ref_x_m"] = ref["point.x"].to_numpy()[: len(frame)]
-            frame["ref_y_m"] = ref["point.y"].to_numpy()[: len(frame)]
+            at = held(ref, frame["t_s"].to_numpy(dtype=float))  # written when it changes (issue 13)
+            frame["ref_x_m"], frame["ref_y_m"] = at["point.x"].to_numpy(), at["point.y"].to_numpy()
         out.setdefault(cond, []).append(LoggedTrial(subject, cond, str(row["trial_id"]), frame))
     return out
 

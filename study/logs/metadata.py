@@ -31,6 +31,8 @@ class TrialLogMetadata:
         slow_decimation: The ``slow_topics`` are on one logged step in ``slow_decimation``
             (from the first), the other per-step topics on every logged step.
         slow_topics: Names of the slow topics, separated by spaces.
+        on_change_topics: Topics written on the first logged step and then only on a step where
+            their value changed (``/task/reference``); empty in logs before issue 13's.
         software_version: Version of the ``study`` package that wrote the log.
         extra: Further string entries (repetition, training, ...), kept as they are.
     """
@@ -45,6 +47,7 @@ class TrialLogMetadata:
     decimation: int = 1
     slow_decimation: int = 1
     slow_topics: str = ""
+    on_change_topics: str = ""
     software_version: str = study.__version__
     extra: Mapping[str, str] = field(default_factory=dict)
 
@@ -88,6 +91,7 @@ class TrialLogMetadata:
                 decimation=int(data.get("decimation", 1)),
                 slow_decimation=int(data.get("slow_decimation", 1)),
                 slow_topics=data.get("slow_topics", ""),
+                on_change_topics=data.get("on_change_topics", ""),
                 software_version=data.get("software_version", ""),
                 extra={k: v for k, v in data.items() if k not in names},
             )

@@ -55,9 +55,10 @@ _NAN33 = np.full((3, 3), np.nan)
 SLOW_DECIMATION = 50
 """Default: the slow topics (`TrialLogWriter`) on one logged step in 50 (20 Hz at 1 kHz).
 
-With the message indexes rosbags needs (16 uncompressed bytes per message) the 1 kHz fast topics
-alone take ~230 kB per simulated second; the slow topics at 20 Hz keep a writing trial's log
-under the 250 kB/s of issue 13 (docs/log-format.md, "The `[logging]` protocol table")."""
+With the message indexes rosbags needs (16 uncompressed bytes per message) the four 1 kHz fast
+topics take 210-235 kB per simulated second; the slow topics at 20 Hz and the reference written on
+change keep a writing trial's log under the 250 kB/s of issue 13 (243 kB/s for the variable-damping
+trial; docs/log-format.md, "The `[logging]` protocol table")."""
 
 CHUNK_SIZE = 256 * 1024
 """Default uncompressed chunk size [bytes]: ~400 steps of a 7-joint arm, what a killed process
@@ -137,12 +138,11 @@ class TrialLogWriter:
         self._law = str(law)
         self.slow_decimation = int(slow_decimation)
         self._fast_topics: list[Topic] = [TOOL_POSE, TOOL_TWIST, WRENCH_APPLIED, CONTROLLER_STATE]
-        if reference:
-            self._fast_topics.append(TASK_REFERENCE)
+        self._change_topics: list[Topic] = [TASK_REFERENCE] if reference else []
         self._slow_topics: list[Topic] = [JOINT_STATES, WRENCH_ESTIMATED]
         if subject:
             self._slow_topics.append(SUBJECT_STATE)
-        self._step_topics = [*self._fast_topics, *self._slow_topics]
+        self._step_topics = [*self._fast_topics, *self._change_topics, *self._slow_topics]
         self._file = McapFile(
             self.path, "ros2", f"phri-study/{study.__version__}", compression_level, message_indexes
         )
@@ -162,6 +162,7 @@ class TrialLogWriter:
                 "decimation": str(self.decimation),
                 "slow_decimation": str(self.slow_decimation),
                 "slow_topics": " ".join(t.name for t in self._slow_topics),
+                "on_change_topics": " ".join(t.name for t in self._change_topics),
             },
         )
         self._encode_event = encoder(TASK_EVENTS.type, self._schemas[TASK_EVENTS.type])
@@ -172,6 +173,7 @@ class TrialLogWriter:
         self._k = 0  # rows in the block
         self._step = 0  # steps seen (logged or not)
         self._events: list[tuple[int, int, bytes]] = []  # (row, log time, record) in the block
+        self._last_reference: FloatArray | None = None  # the reference of the last logged row
         self._sequence = dict.fromkeys(self._channel.values(), 0)
         self.steps_logged = 0
         self.events_logged = 0
@@ -265,6 +267,7 @@ class TrialLogWriter:
             )
         self._fast = self._layout(self._fast_topics, sources)
         self._slow = self._layout(self._slow_topics, sources)
+        self._change = self._layout(self._change_topics, sources)
 
     def _layout(self, topics: Sequence[Topic], sources: Mapping[str, tuple[str, ...]]) -> _RowLayout:
         """The records of ``topics`` for one block row, back to back, with where the numbers go."""
@@ -458,22 +461,31 @@ class TrialLogWriter:
     # -- flushing --------------------------------------------------------------------------
     def _flush(self) -> None:
         """Turn the block and its events into one chunk and write it: every row's fast topics,
-        and the slow topics on every ``slow_decimation``-th logged row (from the first)."""
+        the slow topics on every ``slow_decimation``-th logged row (from the first), and the
+        on-change topics (``/task/reference``) on the first row and every row whose reference
+        differs from the row before (NaN equal to NaN)."""
         B = self._k
         if B == 0 and not self._events:
             return
         full = np.flatnonzero((self.steps_logged + np.arange(B)) % self.slow_decimation == 0)
+        changed = self._changed_rows(B)
         fast = self._records(self._fast, self._block[:B])
         slow = self._records(self._slow, self._block[full])
+        change = self._records(self._change, self._block[changed])
         is_full = np.zeros(B, dtype=np.int64)
         is_full[full] = 1
-        sizes = self._fast.row_bytes + self._slow.row_bytes * is_full
+        is_changed = np.zeros(B, dtype=np.int64)
+        is_changed[changed] = 1
+        sizes = self._fast.row_bytes + self._slow.row_bytes * is_full + self._change.row_bytes * is_changed
         row_at = np.concatenate([[0], np.cumsum(sizes)])
         recs = np.empty(int(row_at[-1]), dtype=np.uint8)
         recs[row_at[:B, None] + np.arange(self._fast.row_bytes)] = fast
         slow_at = row_at[full] + self._fast.row_bytes
         if len(full):
             recs[slow_at[:, None] + np.arange(self._slow.row_bytes)] = slow
+        change_at = row_at[changed] + self._fast.row_bytes + self._slow.row_bytes * is_full[changed]
+        if len(changed) and self._change.row_bytes:
+            recs[change_at[:, None] + np.arange(self._change.row_bytes)] = change
         t = self._block[:B, 0] * 1e9
         stamp_ns = np.round(np.where(t > 0, t, 0.0)).astype(np.int64)
         # The events of the block slot in before the row they precede.
@@ -490,6 +502,12 @@ class TrialLogWriter:
             {
                 ch: (stamp_ns[full], slow_at + shift[full] + at)
                 for ch, at in zip(self._slow.channels, self._slow.record_at, strict=True)
+            }
+        )
+        index.update(
+            {
+                ch: (stamp_ns[changed], change_at + shift[changed] + at)
+                for ch, at in zip(self._change.channels, self._change.record_at, strict=True)
             }
         )
         if self._events:
@@ -512,6 +530,21 @@ class TrialLogWriter:
         self.steps_logged += B
         self._k = 0
         self._events = []
+
+    def _changed_rows(self, B: int) -> NDArray[np.int64]:
+        """The block rows whose reference differs from the row before (the first logged row
+        always counts as changed); remembers the block's last reference for the next block."""
+        if not self._change_topics or B == 0:
+            return np.zeros(0, dtype=np.int64)
+        ref = self._block[:B, self.cols.slices["reference"]]
+        before = np.empty_like(ref)
+        before[1:] = ref[:-1]
+        before[0] = np.nan if self._last_reference is None else self._last_reference
+        same = np.all((ref == before) | (np.isnan(ref) & np.isnan(before)), axis=1)
+        if self._last_reference is None:
+            same[0] = False
+        self._last_reference = ref[-1].copy()
+        return np.flatnonzero(~same)
 
     def _records(self, layout: _RowLayout, rows: FloatArray) -> NDArray[np.uint8]:
         """The Message records (len(rows), layout.row_bytes) of ``layout``'s topics for ``rows``
