@@ -29,6 +29,10 @@ def judge(item: Item, evaluation: Evaluation, figures: list[Path]) -> Judged:
     )
 
 
+def _experiments(item: Item) -> str:
+    return ", ".join(item.experiments) or "none (computed in-process from the seed's example values)"
+
+
 def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
@@ -47,7 +51,7 @@ def markdown(title: str, header: list[str], judged: list[Judged], rel: Path | No
             f"**Verdict: {j.verdict}.** Tolerance: {j.item.tolerance}.",
             "",
         ]
-        lines += [f"Experiments: {', '.join(j.item.experiments)}.", "", "The seed says:", ""]
+        lines += [f"Experiments: {_experiments(j.item)}.", "", "The seed says:", ""]
         lines += [f"> (line {q.line}) {q.text}" for q in j.item.quotes]
         lines += ["", "| claim | kind | ours | paper | holds |", "|---|---|---|---|---|"]
         for c in j.evaluation.claims:
@@ -98,7 +102,7 @@ def html_page(title: str, header: list[str], judged: list[Judged]) -> str:
         out.append(f"<h2 id='{e(j.item.name)}'>{e(j.item.name)}: {e(j.item.what)}</h2>")
         out.append(
             f"<p><b>Verdict: {e(j.verdict)}.</b> Tolerance: {e(j.item.tolerance)}. "
-            f"Experiments: {e(', '.join(j.item.experiments))}.</p>"
+            f"Experiments: {e(_experiments(j.item))}.</p>"
         )
         out += [f"<blockquote>(line {q.line}) {e(q.text)}</blockquote>" for q in j.item.quotes]
         out.append("<table><tr><th>claim</th><th>kind</th><th>ours</th><th>paper</th><th>holds</th></tr>")
