@@ -77,6 +77,12 @@ def test_report_of_a_run_folder(tmp_path: Path) -> None:
     assert "data:image/png;base64," in (out / "report.html").read_text()
 
 
+def _pairs(a: pd.Series, b: pd.Series) -> tuple[pd.Series, pd.Series]:
+    """The per-subject values of the subjects present in both conditions, aligned."""
+    both = a.index.intersection(b.index)
+    return a.loc[both], b.loc[both]
+
+
 def test_report_statistics_are_scipys_on_the_completed_trials_and_say_what_was_left_out(
     tmp_path: Path,
 ) -> None:
@@ -89,10 +95,12 @@ def test_report_statistics_are_scipys_on_the_completed_trials_and_say_what_was_l
     done = table[(table["status"] == "completed") & ~table["training"]]
     means = {c: done[done["condition"] == c].groupby("subject")[["time_s", "length_error_m"]].mean()
              for c in ("var", "hconst", "lconst")}  # fmt: skip
-    for _, row in tt.iterrows():
-        ref = stats.ttest_ind(means[row["a"]][row["metric"]], means[row["b"]][row["metric"]])  # MATLAB ttest2
+    for _, row in tt.iterrows():  # the plan's paired test: the subjects with a value in both conditions
+        xa, xb = _pairs(means[row["a"]][row["metric"]], means[row["b"]][row["metric"]])
+        ref = stats.ttest_rel(xa, xb)
+        assert row["test"] == "paired"
         assert row["p"] == pytest.approx(ref.pvalue, rel=1e-5), (row["a"], row["b"], row["metric"])
-        assert row["n_a"] == len(means[row["a"]]) and row["n_b"] == len(means[row["b"]])
+        assert row["n_a"] == row["n_b"] == len(xa)
     assert set(tt[tt["b"] == "lconst"]["n_b"]) == {4}  # S1 has no completed lconst trial
     md = (out / "report.md").read_text()
     page = (out / "report.html").read_text()
@@ -112,7 +120,7 @@ def test_report_statistics_are_scipys_on_the_completed_trials_and_say_what_was_l
     assert "<td>S1</td>" in page and "1 unstable (vibration), 1 timeout" in page
     assert "n = var 5, hconst 5, lconst 4 subjects" in md  # figure caption of fig_error_vs_time
     assert "n = var 9, hconst 9, lconst 8 trials" in md and "n = var 9, hconst 9, lconst 8 trials" in page
-    assert "(p = " in md and "n = 5, 4)" in md  # Table I cells give their n
+    assert "(p = " in md and "n = 4 pairs)" in md  # Table I cells give their n (S1 has no lconst value)
 
 
 def test_report_of_a_study_resolves_the_blinded_codes(tmp_path: Path) -> None:
@@ -216,9 +224,10 @@ def test_report_of_a_writing_run_draws_every_figure_from_the_logs(tmp_path: Path
             done[done["condition"] == c].groupby("subject")[row["metric"]].mean()
             for c in (row["a"], row["b"])
         )
+        xa, xb = _pairs(xa, xb)
         assert (row["n_a"], row["n_b"]) == (len(xa), len(xb))
-        if len(xa) >= 2 and len(xb) >= 2:
-            assert row["p"] == pytest.approx(stats.ttest_ind(xa, xb).pvalue, rel=1e-5)
+        if len(xa) >= 2:
+            assert row["p"] == pytest.approx(stats.ttest_rel(xa, xb).pvalue, rel=1e-5)
         else:
             assert np.isnan(row["p"])  # too few completed subjects: reported, not tested
     no_value = {(s, c) for s in table["subject"] for c in table["condition"]} - set(

@@ -155,7 +155,8 @@ def adjust(p: np.ndarray, method: str) -> np.ndarray:
 def table_i_frame(ttest_table: pd.DataFrame, names: dict[str, str] | None = None) -> pd.DataFrame:
     """The layout of Table I of 000: one column per comparison (``a vs b``), one row per metric
     (its name, or ``names[metric]``), each cell ``h = 1, a < b (p = 0.0062; n = 5, 4)`` (the
-    direction shown only when h = 1; n of a and b: subjects, trials or pairs, as the plan's unit;
+    direction shown only when h = 1; n of a and b, subjects or trials as the plan's unit, or
+    ``n = 4 pairs`` for the paired test;
     ``p < 0.0001`` below that), or ``not tested`` when a group has fewer than 2 values or no
     value differs from another (every value equal: t undefined)."""
     pairs = list(dict.fromkeys(zip(ttest_table["a"], ttest_table["b"], strict=True)))
@@ -168,7 +169,8 @@ def table_i_frame(ttest_table: pd.DataFrame, names: dict[str, str] | None = None
                 (ttest_table["a"] == a) & (ttest_table["b"] == b) & (ttest_table["metric"] == metric)
             ].iloc[0]
             order = f", {a} < {b}" if r["mean_a"] < r["mean_b"] else f", {b} < {a}"
-            n = f"n = {int(r['n_a'])}, {int(r['n_b'])}"
+            paired = r.get("test") == "paired"
+            n = f"n = {int(r['n_a'])} pairs" if paired else f"n = {int(r['n_a'])}, {int(r['n_b'])}"
             if pd.isna(r["h"]) and min(r["n_a"], r["n_b"]) < 2:
                 cell = f"not tested: fewer than 2 values ({n})"
             elif pd.isna(r["h"]):

@@ -2,10 +2,11 @@
 
 `compare` runs one of three tests on two samples:
 
-* ``student``: two-sample t-test with pooled variance, as MATLAB's ``ttest2`` (the test behind
-  Table I of 000): h = 1 when the null hypothesis of equal means is rejected at ``alpha``;
+* ``student``: two-sample t-test with pooled variance, as MATLAB's ``ttest2``: h = 1 when the
+  null hypothesis of equal means is rejected at ``alpha``;
 * ``welch``: unequal variances (Welch-Satterthwaite degrees of freedom);
-* ``paired``: paired by subject (the samples must be aligned).
+* ``paired``: paired by subject (the samples must be aligned); Table I of 000 by default, its
+  design being within subjects (``analysis/writing-task.toml``).
 
 Effect size: Hedges' g (Cohen's d with the small-sample correction J = 1 - 3 / (4 df - 1)) for
 the two-sample tests, the mean difference over the SD of the differences (d_z) for the paired one,
