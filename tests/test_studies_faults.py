@@ -307,12 +307,8 @@ def test_a_full_disk_stops_a_protocol_run_with_one_line(
     trials = out / "trials"
     finished = sorted({f.name.split(".")[0] for f in trials.iterdir()})
     assert 1 <= len(finished) < 16
-    for trial_id in finished:  # every finished trial keeps its three files, none of the failed one
-        assert {f.name[len(trial_id) :] for f in trials.glob(f"{trial_id}.*")} == {
-            ".mcap",
-            ".csv",
-            ".events.csv",
-        }
+    for trial_id in finished:  # every finished trial keeps its files (default [logging]: no CSV)
+        assert {f.name[len(trial_id) :] for f in trials.glob(f"{trial_id}.*")} == {".mcap", ".events.csv"}
     assert f"a trial needs about {_trial_bytes(trials, finished) / 1e6:.1f} MB" in lines[0]
     assert f"the {len(finished)} finished trials keep their files" in lines[0]
     assert not (out / "results.csv").exists()  # written by a complete run only
