@@ -40,7 +40,8 @@ def identify(
     or at P2, P3, P4 (one run per posture): table4.md, table4.csv (the quadratics along the
     covered paths) and fig15_16.png; with both paths also cohort.toml (the fitted eq.-(2) arm as
     a cohort file). Without such a path Table 4 is skipped with a console line saying which
-    postures the runs cover. 001 Fig. 17 (the circle) is not drawn.
+    postures the runs cover. With both paths also fig17.png and fig17.csv (001 Fig. 17: the
+    stiffness along the circle around P3 from the two paths' quadratics), else a console line.
     """
     try:
         results = idf.identify_folder(folder, estimator)
@@ -69,6 +70,7 @@ def identify(
         if set(fits["path"]) == set(idf.PATHS):
             (dest / "cohort.toml").write_text(idf.fitted_cohort(results, fits), encoding="utf-8")
             written.append(dest / "cohort.toml")
+    written += _circle(results, fits, dest)
     who = subject if subject is not None else str(sorted(results["subject"].unique())[0])
     if who not in set(results["subject"]):
         _fail(
@@ -77,6 +79,18 @@ def identify(
         )
     written += _figures(results, who, dest)
     typer.echo(f"{len(results)} tests identified; wrote " + ", ".join(str(p) for p in written))
+
+
+def _circle(results: pd.DataFrame, fits: pd.DataFrame, dest: Path) -> list[Path]:
+    """001 Fig. 17 and its data, or a console line naming the postures it lacks."""
+    circle = idf.circle_stiffness(fits)
+    if circle.empty:
+        typer.echo(idf.circle_skipped(results))
+        return []
+    from study.analysis.identify_figures import figure17
+
+    circle.to_csv(dest / "fig17.csv", index=False)
+    return [dest / "fig17.csv", figure17(circle, dest / "fig17.png")]
 
 
 def _figures(results: pd.DataFrame, who: str, dest: Path) -> list[Path]:

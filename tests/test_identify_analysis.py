@@ -94,3 +94,39 @@ def test_fig12_scale_bar_is_a_round_stiffness_near_half_the_largest(kmax: float,
     from study.analysis.identify_figures import _scale_bar_n_per_m
 
     assert _scale_bar_n_per_m(kmax) == bar
+
+
+def _truth_k(force: str, x: float, y: float, sigma: float) -> float:
+    """The law `_results` draws every posture from (the subjects' offsets average out), evaluated
+    anywhere in the plane: what the circle of 001 Fig. 17 must show without having seen it."""
+    if force == "Fx":
+        return _k(KXX_X, x) + _k(KXX_Y, y) - _k(KXX_Y, 0.10) + A_X * sigma
+    return _k(KYY_Y, y) + _k(KYY_X, x) - _k(KYY_X, 0.95) + A_Y * sigma
+
+
+def test_fig17_circle_is_the_known_law_along_the_circle(tmp_path: Path) -> None:
+    circle = idf.circle_stiffness(idf.quadratic_fits(_results()), radius_m=0.10, n_points=37)
+    assert len(circle) == 37 and circle["subjects"].eq(2).all()
+    # the points lie on the circle of radius 0.10 m around P3 (0.95, 0.10), P4 at 90 deg
+    assert np.hypot(circle["x_m"] - 0.95, circle["y_m"] - 0.10).to_numpy() == pytest.approx(0.10)
+    at90 = circle[np.isclose(circle["theta_deg"], 90.0)].iloc[0]
+    assert (at90["x_m"], at90["y_m"]) == pytest.approx((0.95, 0.20))
+    for r in circle.itertuples():
+        for sigma in (0, 1):
+            assert getattr(r, f"k_xx_sigma{sigma}_n_per_m") == pytest.approx(
+                _truth_k("Fx", r.x_m, r.y_m, sigma), rel=1e-6
+            )
+            assert getattr(r, f"k_yy_sigma{sigma}_n_per_m") == pytest.approx(
+                _truth_k("Fy", r.x_m, r.y_m, sigma), rel=1e-6, abs=1e-6
+            )
+    from study.analysis.identify_figures import figure17
+
+    assert figure17(circle, tmp_path / "fig17.png").stat().st_size > 10_000
+
+
+def test_fig17_needs_both_paths_and_says_which_postures_it_has() -> None:
+    r = _results()
+    assert not idf.circle_stiffness(idf.quadratic_fits(r)).empty
+    one_path = r[r["posture"] != "P2"]  # P1-P3-P5 only: just outside
+    assert idf.circle_stiffness(idf.quadratic_fits(one_path)).empty
+    assert "these runs cover P1, P3, P4, P5" in idf.circle_skipped(one_path)

@@ -43,6 +43,9 @@ POSTURE_TOLERANCE_M = 0.02
 PATHS = {"P1P3P5": (("P1", "P3", "P5"), 0), "P2P3P4": (("P2", "P3", "P4"), 1)}
 """The linear paths of 001 Table 4 / Figs. 15-16: postures and the coordinate along them (0 x, 1 y)."""
 ESTIMATORS = ("seed", "series")
+CIRCLE_RADIUS_M = 0.10
+"""Radius of the circular path of 001 Fig. 13 / Fig. 17 around P3 (through P2 and P4; the
+``guidance.circle_radius_m`` default of the circular-guidance task) [m]."""
 
 
 class IdentifyError(ValueError):
@@ -255,6 +258,53 @@ def table4_markdown(fits: pd.DataFrame) -> str:
                       ("b3 [N/m]", "b3_n_per_m"), ("a [N/m]", "a_n_per_m")):  # fmt: skip
         out.append(f"| {name} | " + " | ".join(f"{v:.1f}" for v in fits[col]) + " |")
     return "\n".join(out) + "\n"
+
+
+def circle_stiffness(
+    fits: pd.DataFrame, radius_m: float = CIRCLE_RADIUS_M, n_points: int = 73
+) -> pd.DataFrame:
+    """001 Fig. 17: the stiffness along the circle of radius ``radius_m`` around P3, from "a
+    combination of the two models" (001 line 295), the Table 4 quadratics of both paths.
+
+    The two linear models are combined additively: for each force (F_x: K_xx, F_y: K_yy)
+    K(x, y) = K_135(x) + K_234(y) - K(P3), with K_135 the quadratic along P1-P3-P5 in x, K_234 the one
+    along P2-P3-P4 in y and K(P3) the mean of the two at P3 (they agree there: both go through the
+    subjects' mean at P3; 001 Table 4 gives 294.3 and 293.7 N/m for F_x). So the combination is
+    exact along both lines and needs no third model. sigma = 1 adds ``a`` of eq. (2) (the mean of
+    the two paths'). Rows: theta_deg (from +x, counter-clockwise; 90 is P4, 270 is P2), x_m, y_m,
+    k_xx/k_yy at sigma 0 and 1 [N/m]. Empty unless ``fits`` holds both paths."""
+    if fits.empty or set(fits["path"]) != set(PATHS):
+        return pd.DataFrame()
+    theta = np.linspace(0.0, 360.0, n_points)
+    x3, y3 = TABLE2_M["P3"][0], TABLE2_M["P3"][1]
+    x = x3 + radius_m * np.cos(np.radians(theta))
+    y = y3 + radius_m * np.sin(np.radians(theta))
+    out = pd.DataFrame({"theta_deg": theta, "x_m": x, "y_m": y})
+    for force, col in (("Fx", "k_xx"), ("Fy", "k_yy")):
+        f = fits[fits["force"] == force].set_index("path")
+
+        def law(path: str, c: np.ndarray | float, f: pd.DataFrame = f) -> np.ndarray:
+            r = f.loc[path]
+            return np.asarray((r["b1_n_per_m3"] * c + r["b2_n_per_m2"]) * c + r["b3_n_per_m"])
+
+        k_p3 = 0.5 * (float(law("P1P3P5", x3)) + float(law("P2P3P4", y3)))
+        k0 = law("P1P3P5", x) + law("P2P3P4", y) - k_p3
+        out[f"{col}_sigma0_n_per_m"] = k0
+        out[f"{col}_sigma1_n_per_m"] = k0 + float(f["a_n_per_m"].mean())
+    out["radius_m"] = radius_m
+    out["subjects"] = int(fits["subjects"].min())
+    return out
+
+
+def circle_skipped(results: pd.DataFrame) -> str:
+    """The console line that says why Fig. 17 is not drawn: the sigma-0 postures the runs cover."""
+    s0 = results[np.isclose(results["sigma"].astype(float), 0.0)]
+    have = sorted(set(s0["posture"]), key=_posture_key)
+    return (
+        "fig17: skipped (the circle of 001 Fig. 17 combines the Table 4 quadratics of both paths: "
+        f"it needs sigma-0 runs at P1, P2, P3, P4 and P5; these runs cover "
+        f"{', '.join(have) if have else 'no sigma-0 test'})"
+    )
 
 
 def _delta(rows: pd.DataFrame, e: str) -> float:

@@ -1,4 +1,4 @@
-"""Figures of the identification (001 Figs. 12 and 14): stiffness ellipses, predicted vs measured force."""
+"""Figures of the identification (001 Figs. 12, 14-17): ellipses, force fit, stiffness along paths."""
 
 from __future__ import annotations
 
@@ -210,6 +210,37 @@ def figure_paths(results: pd.DataFrame, fits: pd.DataFrame, path: Path) -> Path:
     fig.suptitle(
         f"Stiffness along the linear paths, sigma 0, n = {n} subjects (001 Figs. 15-16)", fontsize=10
     )
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def figure17(circle: pd.DataFrame, path: Path) -> Path:
+    """Stiffness along the circular path (001 Fig. 17): K_xx (F_x) and K_yy (F_y) of the combined
+    Table 4 model (`study.analysis.identify.circle_stiffness`) against the angle around P3, sigma 0
+    black and sigma 1 gray as in 001."""
+    fig, axes = plt.subplots(2, 1, figsize=(7.0, 6.5), sharex=True)
+    theta = circle["theta_deg"].to_numpy()
+    for ax, (force, col) in zip(axes, (("F_x", "k_xx"), ("F_y", "k_yy")), strict=True):
+        ax.plot(theta, circle[f"{col}_sigma0_n_per_m"], "k-", label="sigma = 0")
+        ax.plot(theta, circle[f"{col}_sigma1_n_per_m"], "-", color="0.6", label="sigma = 1")
+        for name, at in (("P4", 90.0), ("P2", 270.0)):
+            ax.axvline(at, color="0.85", lw=0.8)
+            ax.text(at, ax.get_ylim()[1], name, fontsize=7, ha="center", va="top")
+        ax.set_ylabel(f"K_{col[2:]} [N/m] ({force})")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    axes[-1].set_xlabel("angle around P3 [deg] (0: +x, counter-clockwise)")
+    axes[-1].set_xticks(np.arange(0.0, 361.0, 45.0))
+    r = float(circle["radius_m"].iloc[0])
+    n = int(circle["subjects"].iloc[0])
+    caption = (
+        f"Stiffness along the circle of radius {r:.2f} m around P3, n = {n} subjects (001 Fig. 17): "
+        "K(x, y) = K_135(x) + K_234(y) - K(P3) from the Table 4 quadratics of both paths; sigma 1 "
+        "adds a."
+    )
+    fig.suptitle("\n".join(textwrap.wrap(caption, 95)), fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
