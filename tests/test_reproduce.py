@@ -176,6 +176,51 @@ def test_fig28_boundary_a_step_off_is_direction_only(tmp_path: Path) -> None:
     assert verdict(seed001.fig28(folders).claims) == DIRECTION_ONLY
 
 
+# ----------------------------------------------------------------------------- seed 001, Fig. 17
+def _circle(tmp: Path, shift_deg: float, scale: float, a_n_per_m: float) -> dict[str, Path]:
+    """fig17.csv as `study identify` writes it, drawn from 001 Table 4 (F_x: 9900 x^2 - 20851 x +
+    11168 along P1-P3-P5, 2047.7 y^2 - 477.7 y + 321 along P2-P3-P4, both 294 N/m at P3, a = 266)
+    around the circle of radius 0.10 m about P3, rotated by ``shift_deg`` and scaled."""
+    import numpy as np
+
+    theta = np.linspace(0.0, 360.0, 73)
+    src = np.radians(theta - shift_deg)
+    x, y = 0.95 + 0.10 * np.cos(src), 0.10 + 0.10 * np.sin(src)
+    k0 = scale * (9900.0 * x**2 - 20851.0 * x + 11168.0 + 2047.7 * y**2 - 477.7 * y + 321.0 - 294.0)
+    folder = tmp / "ident" / "identification"
+    folder.mkdir(parents=True)
+    pd.DataFrame({"theta_deg": theta, "k_xx_sigma0_n_per_m": k0, "k_xx_sigma1_n_per_m": k0 + a_n_per_m,
+                  "radius_m": 0.10}).to_csv(folder / "fig17.csv", index=False)  # fmt: skip
+    return {"identification": tmp / "ident"}
+
+
+def test_fig17_the_seed_circle_is_reproduced(tmp_path: Path) -> None:
+    assert verdict(seed001.fig17(_circle(tmp_path, 0.0, 1.0, 266.0)).claims) == REPRODUCED
+
+
+def test_fig17_stiffest_away_from_the_shoulder_and_sigma1_below_is_not_reproduced(tmp_path: Path) -> None:
+    assert verdict(seed001.fig17(_circle(tmp_path, 180.0, 1.0, -266.0)).claims) == NOT_REPRODUCED
+
+
+@pytest.mark.parametrize(
+    ("shift", "scale", "expected"),
+    [
+        (40.0, 1.0, REPRODUCED),  # peak 40 deg off
+        (50.0, 1.0, NOT_REPRODUCED),
+        (0.0, 1.49, REPRODUCED),
+        (0.0, 1.51, DIRECTION_ONLY),
+    ],
+)
+def test_fig17_boundaries(tmp_path: Path, shift: float, scale: float, expected: str) -> None:
+    # the stiffest point within ±45 deg of 180 deg, the mean within ±50 %: just inside and outside
+    assert verdict(seed001.fig17(_circle(tmp_path, shift, scale, 266.0)).claims) == expected
+
+
+def test_fig17_without_the_circle_is_not_judged(tmp_path: Path) -> None:
+    ev = seed001.fig17({"identification": tmp_path})
+    assert not ev.claims and verdict(ev.claims) == NOT_REPRODUCED
+
+
 # ----------------------------------------------------------------------------- seed 001, Figs. 4, 5
 def test_fig4_fig5_in_process_against_the_printed_values() -> None:
     """Fig. 5: 001 prints 32 N s/m; Fig. 4: the tightest sector of its example lies in [80, 300]."""

@@ -445,13 +445,50 @@ def fig16(folders: Folders) -> Evaluation:
     return _fig15_16(folders, "P2P3P4")
 
 
+def _paper_circle(theta_deg: np.ndarray, force: str, radius_m: float) -> np.ndarray:
+    """001 Table 4's K along the circle around P3 at sigma 0: the two paths' quadratics combined
+    as K_135(x) + K_234(y) - K(P3) (K(P3) the mean of the two there: 294.3 / 293.7 N/m for F_x)."""
+    x3, y3 = TABLE2_M["P3"]
+    x = x3 + radius_m * np.cos(np.radians(theta_deg))
+    y = y3 + radius_m * np.sin(np.radians(theta_deg))
+    b135, b234 = TABLE4[(force, "P1P3P5")], TABLE4[(force, "P2P3P4")]
+    k_p3 = 0.5 * (_quadratic(b135, x3) + _quadratic(b234, y3))
+    return np.array([_quadratic(b135, a) + _quadratic(b234, b) - k_p3 for a, b in zip(x, y, strict=True)])
+
+
 def fig17(folders: Folders) -> Evaluation:
-    """The circular path: `study identify` does not draw it."""
+    """K_xx along the circle around P3 (fig17.csv of `study identify`) against 001 Table 4's
+    quadratics combined the same way: sigma 1 above sigma 0, the stiffest point on the shoulder
+    side (toward P1, 180 deg), the mean K_xx at sigma 0 within ±50 %."""
     ev = Evaluation()
-    ev.missing(
-        "001 Fig. 17 (the stiffness along the circular path, 'a combination of the two models') is not "
-        "computed "
-        "by `study identify`, and 001 does not say how the two linear models are combined"
+    path = folders["identification"] / "identification" / "fig17.csv"
+    if not path.exists():
+        ev.missing("identification/fig17.csv (runs at all five postures P1-P5)")
+        return ev
+    c = pd.read_csv(path)
+    theta = c["theta_deg"].to_numpy(float)
+    ours0, ours1 = c["k_xx_sigma0_n_per_m"].to_numpy(float), c["k_xx_sigma1_n_per_m"].to_numpy(float)
+    paper0 = _paper_circle(theta, "Fx", float(c["radius_m"].iloc[0]))
+    gap = float(np.min(ours1 - ours0))
+    ev.direction(
+        "sigma = 1 above sigma = 0 all around the circle (K_xx)",
+        gap > 0,
+        f"smallest K_xx(sigma 1) - K_xx(sigma 0) {fmt(gap)} N/m",
+        "gray (sigma 1) above black (sigma 0); a = 266 N/m",
+    )
+    at_ours, at_paper = float(theta[np.argmax(ours0)]), float(theta[np.argmax(paper0)])
+    off = abs((at_ours - at_paper + 180.0) % 360.0 - 180.0)
+    ev.direction(
+        "the stiffest point of the circle (K_xx, sigma 0) within ±45 deg of Table 4's",
+        off <= 45.0,
+        f"{fmt(at_ours)} deg ({fmt(float(ours0.max()))} N/m)",
+        f"{fmt(at_paper)} deg, toward P1 ({fmt(float(paper0.max()))} N/m)",
+    )
+    mean_ours, mean_paper = float(ours0.mean()), float(paper0.mean())
+    ev.within("K_xx at sigma 0, mean around the circle", mean_ours, mean_paper, 0.5, " N/m")
+    ev.notes.append(
+        "001 prints no values for Fig. 17; its curve is taken as 001 Table 4's quadratics of both paths "
+        "combined additively (K_135(x) + K_234(y) - K(P3)), the combination `study identify` uses"
     )
     return ev
 
@@ -816,8 +853,9 @@ ITEMS = (
                 "(Figure 13) has been also determined (Figure 17)",
             ),
         ),
-        "not computed",
+        "stiffest point within ±45 deg, mean K_xx within ±50 % of Table 4's circle",
         fig17,
+        ("identification/identification/fig17.png",),
     ),
     Item(
         "Table 6",
