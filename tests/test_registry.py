@@ -19,9 +19,12 @@ from typing import get_args
 import numpy as np
 import pandas as pd
 import pytest
+from typer.testing import CliRunner
 
+from study.cli import app
 from study.protocols import ProtocolError, load_protocol
-from study.protocols.schema import ForceSpec, tables
+from study.protocols.loader import dump_toml
+from study.protocols.schema import ForceSpec, param, tables
 from study.robots.plant import Plant
 from study.runner import build_plant_and_controller, run_trial, trials
 from study.sim.engine import Status
@@ -138,6 +141,116 @@ def test_a_trial_of_an_unknown_task_fails_naming_the_kinds(tmp_path: Path) -> No
     out = run_trial(spec)  # the toy is unregistered now
     assert out.row["status"] == "failed"
     assert "unknown task 'toy-push'; registered tasks: " + ", ".join(BUILTIN) in str(out.row["reason"])
+
+
+# ------------------------------------------------------- a toy task with its own protocol table
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class ToySpec:
+    """The ``[toy]`` table, declared by the toy task alone (no field of `Protocol`)."""
+
+    push_n: float = param("Push along x [N]", 1.0, gt=0.0)
+    start_s: float = param("Push onset [s]", 0.0, ge=0.0)
+
+    def check(self) -> None:
+        """No cross-field rules."""
+
+
+def build_table_toy(spec: TrialSpec, plant: Plant, rng: np.random.Generator) -> ToyPush:
+    toy: ToySpec = spec.table("toy")
+    return ToyPush(ForceSpec(newton=(toy.push_n, 0.0, 0.0), start_s=toy.start_s))
+
+
+TABLE_TOY = TaskKind(
+    name="toy-table",
+    build=build_table_toy,
+    description="a push along x from the task's own [toy] table (test)",
+    table="toy",
+    spec_type=ToySpec,
+    metrics=("toy_final_vx_m_s", "toy_end_t_s"),
+)
+TABLE_TOY_TOML = f"""
+[protocol]
+name = "toy-table"
+task = "toy-table"
+duration_s = {T_S}
+
+[robot]
+name = "point"
+
+[controller]
+mass_kg = {M_KG}
+damping_ns_per_m = {D_NS_PER_M}
+
+[toy]
+push_n = {F_N}
+
+[conditions.soft]
+
+[conditions.strong.toy]
+push_n = {2 * F_N}
+"""
+
+
+def _table_toy_file(tmp_path: Path, text: str = TABLE_TOY_TOML) -> Path:
+    path = tmp_path / "toy-table.toml"
+    path.write_text(text)
+    return path
+
+
+def test_a_task_with_its_own_table_loads_and_runs(tmp_path: Path) -> None:
+    """``[toy]`` is read, filled and overridden per condition from the declaration alone (the
+    schema has no such table), and each condition's end speed is the mass-damper's
+    v(T) = F/D (1 - exp(-D T / m)) for its own push (F and 2 F)."""
+    with registry.registered(TABLE_TOY):
+        protocol = load_protocol(_table_toy_file(tmp_path), ["toy.start_s=0"])
+        rows = {s.condition.name: run_trial(s).row for s in trials(protocol)}
+        again = load_protocol(_table_toy_file(tmp_path, dump_toml(protocol.to_dict())))
+    assert "toy" not in {name for name, _, _ in tables()}
+    soft, strong = (protocol.condition(n) for n in ("soft", "strong"))
+    assert protocol.spec(soft, "toy") == ToySpec(push_n=F_N, start_s=0.0)
+    assert protocol.spec(strong, "toy") == ToySpec(push_n=2 * F_N, start_s=0.0)
+    assert again.to_dict() == protocol.to_dict()  # the resolved document carries [toy]
+    gain = (1.0 - math.exp(-D_NS_PER_M * T_S / M_KG)) / D_NS_PER_M
+    for name, force_n in (("soft", F_N), ("strong", 2 * F_N)):
+        assert rows[name]["status"] == "completed", rows[name]["reason"]
+        assert rows[name]["toy_final_vx_m_s"] == pytest.approx(force_n * gain, rel=0.01)
+
+
+@pytest.mark.parametrize(
+    ("edit", "key", "tail"),
+    [
+        (("push_n = 4.0", "push_n = 0.0"), "toy.push_n", "toy.push_n = 0.0 is not a number > 0"),
+        (("push_n = 4.0", "pushn = 4.0"), "toy.pushn", "unknown key toy.pushn; valid keys of [toy]: push_n, start_s"),  # noqa: E501
+        (("push_n = 8.0", "push_n = true"), "conditions.strong.toy.push_n", "is not a number > 0"),
+    ],
+)
+def test_a_declared_table_refuses_bad_input_naming_file_key_and_allowed(
+    tmp_path: Path, edit: tuple[str, str], key: str, tail: str
+) -> None:
+    """Just outside each rule of ToySpec (push 0 where > 0 is allowed, an unknown key, a bool in a
+    condition): the error names the file, the key and what is allowed, as for a schema table;
+    ``study run`` exits 2 and writes nothing."""
+    path = _table_toy_file(tmp_path, TABLE_TOY_TOML.replace(*edit))
+    out_dir = tmp_path / "run"
+    with registry.registered(TABLE_TOY):
+        with pytest.raises(ProtocolError) as err:
+            load_protocol(path)
+        result = CliRunner().invoke(app, ["run", str(path), "--out", str(out_dir)])
+    assert err.value.key == key
+    assert str(path) in str(err.value) and tail in str(err.value)
+    assert result.exit_code == 2, result.output
+    assert not out_dir.exists()
+
+
+def test_a_declared_table_is_unknown_once_its_task_is_gone(tmp_path: Path) -> None:
+    """Just outside: with the toy unregistered, ``[toy]`` is an unknown table and the message
+    lists the valid ones (the schema's); ``--set toy.push_n`` is refused the same way."""
+    path = _table_toy_file(tmp_path)
+    with pytest.raises(ProtocolError) as err:
+        load_protocol(path)
+    assert "unknown table [toy]; valid tables: protocol, robot" in str(err.value)
+    with pytest.raises(ProtocolError, match=r"--set toy.push_n: unknown table \[toy\]"):
+        load_protocol(_toy_file(tmp_path), ["toy.push_n=1"])
 
 
 def test_a_trajectory_controller_comes_from_a_task_that_programs_one(tmp_path: Path) -> None:

@@ -36,6 +36,7 @@ from study.protocols.schema import (
     check_posture,
     fields_of,
     tables,
+    task_tables_declared,
 )
 
 _CONDITIONS = "conditions"
@@ -281,7 +282,7 @@ class _Loader:
         return doc
 
     def _resolve(self, key: str, parts: list[str]) -> FieldInfo:
-        names = {name: cls for name, _, cls in tables()}
+        names = _table_classes()
         if parts[0] not in names and parts[0] != _CONDITIONS:
             valid = ", ".join([*names, _CONDITIONS])
             raise self.error(key, f"--set {key}: unknown table [{parts[0]}]; valid tables: {valid}")
@@ -318,12 +319,12 @@ class _Loader:
 
     def build(self, doc: dict[str, Any], sha256: str) -> Protocol:
         """Validate the whole document and build the protocol."""
-        known = {name for name, _, _ in tables()} | {_CONDITIONS}
+        classes = _table_classes()
         for name in doc:
-            if name not in known:
-                valid = ", ".join([*(n for n, _, _ in tables()), _CONDITIONS])
+            if name not in classes and name != _CONDITIONS:
+                valid = ", ".join([*classes, _CONDITIONS])
                 raise self.error(name, f"unknown table [{name}]; valid tables: {valid}")
-        raw = {name: self._table(doc, name) for name, _, _ in tables()}
+        raw = {name: self._table(doc, name) for name in classes}
         per_robot = {}
         for name in PER_ROBOT_TABLES:
             raw[name], per_robot[name] = self._split_robot_tables(name, raw[name])
@@ -334,6 +335,9 @@ class _Loader:
                 self._check_robot_table(name, robot_name, sub)
             raw[name] = self._with_robot_table(name, raw[name], by_robot.get(robot.name, {}))
         specs = {attr: self._spec(cls, raw[name], name, robot) for name, attr, cls in tables()}
+        declared = tuple(
+            (name, self._spec(cls, raw[name], name, robot)) for name, cls in task_tables_declared()
+        )
         conditions = self._conditions(doc.get(_CONDITIONS), raw, robot)
         if not conditions:
             conditions = generated_conditions(specs)
@@ -342,6 +346,7 @@ class _Loader:
             conditions=conditions or (Condition("default", specs["controller"]),),
             source_path=self.path,
             source_text_sha256=sha256,
+            task_tables=declared,
         )
         self._check(protocol, "")
         return protocol
@@ -461,7 +466,8 @@ class _Loader:
             return ()
         if not isinstance(raw, dict) or not raw:
             raise self.error(_CONDITIONS, f"{_CONDITIONS} must hold one or more [conditions.NAME] tables")
-        classes = {name: cls for name, _, cls in tables()}
+        classes = _table_classes()
+        overridable = (*CONDITION_TABLES, *(name for name, _ in task_tables_declared()))
         out = []
         for name, table in raw.items():
             self._check_condition_name(name)
@@ -471,11 +477,9 @@ class _Loader:
             keys = {k: v for k, v in table.items() if not isinstance(v, dict)}
             subs = {k: v for k, v in table.items() if isinstance(v, dict)}
             for sub_name in subs:
-                if sub_name not in CONDITION_TABLES:
+                if sub_name not in overridable:
                     key = f"{prefix}.{sub_name}"
-                    raise self.error(
-                        key, f"[{key}]: a condition may override only: {', '.join(CONDITION_TABLES)}"
-                    )
+                    raise self.error(key, f"[{key}]: a condition may override only: {', '.join(overridable)}")
             controller = self._spec(ControllerSpec, {**tables_raw["controller"], **keys}, prefix, robot)
             specs = []
             for sub_name, sub in subs.items():
@@ -494,6 +498,12 @@ class _Loader:
                 f"condition name {name!r} does not match {CONDITION_NAME_PATTERN} (letters, digits, "
                 "'_', '-', '.')",
             )
+
+
+def _table_classes() -> dict[str, type]:
+    """TOML name -> spec class of every table a file may hold: the schema's (`tables`), then
+    those the tasks registered at run time declare (`task_tables_declared`)."""
+    return {**{name: cls for name, _, cls in tables()}, **dict(task_tables_declared())}
 
 
 _ESCAPES = {

@@ -36,7 +36,7 @@ from typing import Any, Final, Literal, get_args, get_origin, get_type_hints
 
 from study.protocols.errors import FieldError
 from study.robots.catalog import DEFAULT_INERTIAL_SETS, INERTIAL_SETS
-from study.tasks.registry import BUILTIN, kinds
+from study.tasks.registry import BUILTIN, declared_tables, kinds
 
 TASKS: Final[tuple[str, ...]] = tuple(BUILTIN)
 """The built-in tasks a protocol may run (`study.tasks` has one module per task); a protocol
@@ -661,6 +661,9 @@ class Protocol:
             ``controller`` with its keys overridden), or one condition named "default".
         source_path: The file it was read from.
         source_text_sha256: SHA-256 of the file's bytes (before overrides).
+        task_tables: (TOML name, spec) of each table a task registered at run time declares
+            (`TaskKind.table`, `TaskKind.spec_type`; `task_tables_declared`), defaults filled:
+            a task's own table needs no field here.
     """
 
     meta: ProtocolMeta = table("protocol")
@@ -679,6 +682,7 @@ class Protocol:
     conditions: tuple[Condition, ...]
     source_path: Path
     source_text_sha256: str
+    task_tables: tuple[tuple[str, Any], ...] = ()
 
     def condition(self, name: str) -> Condition:
         """The condition called ``name``."""
@@ -718,12 +722,12 @@ class Protocol:
         ``controller``; an optional entry a condition clears is written as "none".
         """
         out = {name: spec_to_dict(getattr(self, attr)) for name, attr, _ in tables()}
-        attrs = {name: attr for name, attr, _ in tables()}
+        out.update((name, spec_to_dict(spec)) for name, spec in self.task_tables)
         conditions: dict[str, Any] = {}
         for c in self.conditions:
             diff = _diff(c.controller, self.controller)
             for name, spec in c.tables:
-                sub = _diff(spec, getattr(self, attrs[name]))
+                sub = _diff(spec, self.base_spec(name))
                 if sub:
                     diff[name] = sub
             conditions[c.name] = diff
@@ -732,8 +736,18 @@ class Protocol:
 
     def spec(self, condition: Condition, name: str) -> Any:
         """Table ``name`` (TOML name) as condition ``condition`` sees it."""
+        return condition.table(name, self.base_spec(name))
+
+    def base_spec(self, name: str) -> Any:
+        """Table ``name`` (TOML name) as the protocol sets it, before any condition's override:
+        a schema table or a table a registered task declares (`task_tables`)."""
         attrs = {n: attr for n, attr, _ in tables()}
-        return condition.table(name, getattr(self, attrs[name]))
+        if name in attrs:
+            return getattr(self, attrs[name])
+        declared = dict(self.task_tables)
+        if name in declared:
+            return declared[name]
+        raise KeyError(f"protocol {self.meta.name!r} has no table [{name}]")
 
 
 def _diff(spec: Any, base: Any) -> dict[str, Any]:
@@ -744,6 +758,14 @@ def _diff(spec: Any, base: Any) -> dict[str, Any]:
         if value != getattr(base, info.name):
             out[info.name] = NONE if value is None else _plain(value)
     return out
+
+
+def task_tables_declared() -> tuple[tuple[str, type], ...]:
+    """(TOML name, spec class) of the tables the kinds registered at run time declare that
+    are not tables of `Protocol` (`study.tasks.registry.declared_tables`): the loader reads,
+    validates and fills them like the schema's, and a condition may override them."""
+    fixed = {name for name, _, _ in tables()}
+    return tuple((name, cls) for name, cls in declared_tables() if name not in fixed)
 
 
 @cache

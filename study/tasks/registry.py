@@ -160,6 +160,23 @@ def get(name: str) -> TaskKind:
     return kind
 
 
+def runtime_kinds() -> tuple[TaskKind, ...]:
+    """The kinds registered at run time (not in `BUILTIN`; imports no task module)."""
+    return tuple(k for n, k in _REGISTERED.items() if n not in BUILTIN)
+
+
+def declared_tables() -> tuple[tuple[str, type], ...]:
+    """(TOML name, schema dataclass) of each protocol table a run-time kind declares
+    (``TaskKind.table`` and ``spec_type``): the protocol loader validates and builds these
+    tables from the declaration, beside the fixed tables of `study.protocols.schema`. The
+    built-in kinds' tables are the schema's (tests/test_registry.py holds that)."""
+    out: dict[str, type] = {}
+    for k in runtime_kinds():
+        if k.table is not None and k.spec_type is not None:
+            out.setdefault(k.table, k.spec_type)
+    return tuple(out.items())
+
+
 def all_kinds() -> tuple[TaskKind, ...]:
     """Every registered kind, in `kinds` order (imports the built-in modules)."""
     return tuple(get(name) for name in kinds())
