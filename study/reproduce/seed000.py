@@ -94,7 +94,9 @@ EXPERIMENTS = (
     Experiment(
         "writing-task",
         "writing task, var vs hconst vs lconst (000 Sec. VII-D; Figs. 14, 15, 16, Table I)",
-        full=run_args("writing-task", "subjects.n=5", "protocol.repetitions=1", NO_TRAINING),
+        # the protocol as it stands (5 subjects, 1 training + 2 measured repetitions: 000 VII-B's
+        # trained subjects); about 80 s of the 10-minute budget on 2 cores
+        full=run_args("writing-task"),
         quick=run_args("writing-task", "subjects.n=2", "protocol.repetitions=1", NO_TRAINING),
     ),
 )
@@ -445,7 +447,7 @@ def _h_claim(text: str, h: int, p: float, h_paper: int, p_paper: float, n: int):
     return Claim(
         "magnitude",
         f"{text} (same significance at alpha 0.05)",
-        f"h = {h} (p = {fmt(p)}, n = {n} per group)",
+        f"h = {h} (p = {fmt(p)}, n = {n})",
         f"h = {h_paper} (p = {p_paper})",
         h == h_paper,
     )
@@ -670,7 +672,7 @@ ITEMS = (
     ),
     Item(
         "Table I",
-        "t-tests (ttest2) between var, hconst, lconst on H and e",
+        "t-tests between var, hconst, lconst on H and e (the plan's: paired by subject)",
         ("writing-task",),
         (
             Quote(
