@@ -23,8 +23,9 @@ from typer.testing import CliRunner
 
 from study.cli import app
 from study.protocols import ProtocolError, load_protocol
+from study.protocols.errors import FieldError
 from study.protocols.loader import dump_toml
-from study.protocols.schema import ForceSpec, param, tables
+from study.protocols.schema import Condition, ControllerSpec, ForceSpec, Protocol, param, tables
 from study.robots.plant import Plant
 from study.runner import build_plant_and_controller, run_trial, trials
 from study.sim.engine import Status
@@ -251,6 +252,58 @@ def test_a_declared_table_is_unknown_once_its_task_is_gone(tmp_path: Path) -> No
     assert "unknown table [toy]; valid tables: protocol, robot" in str(err.value)
     with pytest.raises(ProtocolError, match=r"--set toy.push_n: unknown table \[toy\]"):
         load_protocol(_toy_file(tmp_path), ["toy.push_n=1"])
+
+
+def _halves(base: ControllerSpec, toy: ToySpec) -> tuple[Condition, ...]:
+    """The toy's implied conditions: the [controller] damping, and half of it."""
+    d = base.damping_ns_per_m[0]
+    return tuple(
+        Condition(f"d{k * d:g}", dataclasses.replace(base, damping_ns_per_m=(k * d,) * 3)) for k in (1.0, 0.5)
+    )
+
+
+def _push_within_trial(protocol: Protocol) -> None:
+    toy = protocol.base_spec("toy")
+    if toy.start_s >= protocol.meta.duration_s:
+        raise FieldError("toy.start_s", f"= {toy.start_s:g} must be < protocol.duration_s")
+
+
+def test_a_task_declares_the_conditions_it_implies_and_its_cross_table_rule(tmp_path: Path) -> None:
+    """``conditions`` (a file listing none gets the declaration's; without the hook: one
+    "default") and ``check`` (just inside: the push starts 10 ms before the end; just outside: at
+    the end, refused naming file and key). Each implied condition's end speed is the
+    mass-damper's F/D (1 - exp(-D T / m)) for its own damping D."""
+    toy = dataclasses.replace(TABLE_TOY, conditions=_halves, check=_push_within_trial)
+    text = TABLE_TOY_TOML.split("[conditions.soft]")[0]
+    with registry.registered(toy):
+        protocol = load_protocol(_table_toy_file(tmp_path, text), [f"toy.start_s={T_S - 0.01}"])
+        assert [c.name for c in protocol.conditions] == [f"d{D_NS_PER_M:g}", f"d{D_NS_PER_M / 2:g}"]
+        rows = [run_trial(s).row for s in trials(load_protocol(_table_toy_file(tmp_path, text)))]
+        with pytest.raises(ProtocolError) as err:
+            load_protocol(_table_toy_file(tmp_path, text), [f"toy.start_s={T_S}"])
+    assert err.value.key == "toy.start_s" and str(tmp_path) in str(err.value)
+    for row, d in zip(rows, (D_NS_PER_M, D_NS_PER_M / 2), strict=True):
+        assert row["toy_final_vx_m_s"] == pytest.approx(F_N / d * (1.0 - math.exp(-d * T_S / M_KG)), rel=0.01)
+    with registry.registered(TABLE_TOY):  # no hooks: one default condition, no rule
+        plain = load_protocol(_table_toy_file(tmp_path, text), [f"toy.start_s={T_S}"])
+    assert [c.name for c in plain.conditions] == ["default"]
+
+
+def test_the_stability_design_covers_the_kinds_that_declare_it(tmp_path: Path) -> None:
+    """The design's tasks are the declared ones, the arm of 001 Section 3 on the handle (guidance,
+    5.3; disturbance, 5.4); a toy on the Smart Six under admittance is covered just when it
+    declares ``stability_design``, and refused on key ``task`` when not."""
+    from study.stability.check import DesignNotApplicableError, check_applicable, design_tasks
+
+    assert design_tasks() == ("linear-guidance", "circular-guidance", "disturbance")
+    text = TABLE_TOY_TOML.split("[conditions.soft]")[0].replace('name = "point"', 'name = "smartsix"')
+    with registry.registered(dataclasses.replace(TABLE_TOY, stability_design=True)):
+        check_applicable(load_protocol(_table_toy_file(tmp_path, text)))
+        assert "toy-table" in design_tasks()
+    with registry.registered(TABLE_TOY), pytest.raises(DesignNotApplicableError) as err:
+        check_applicable(load_protocol(_table_toy_file(tmp_path, text)))
+    assert err.value.key == "task"
+    assert "in the tasks linear-guidance, circular-guidance, disturbance" in str(err.value)
 
 
 def test_a_trajectory_controller_comes_from_a_task_that_programs_one(tmp_path: Path) -> None:

@@ -38,6 +38,7 @@ from study.protocols.schema import (
     tables,
     task_tables_declared,
 )
+from study.tasks.registry import get as get_task
 
 _CONDITIONS = "conditions"
 
@@ -340,7 +341,7 @@ class _Loader:
         )
         conditions = self._conditions(doc.get(_CONDITIONS), raw, robot)
         if not conditions:
-            conditions = generated_conditions(specs)
+            conditions = generated_conditions(specs, dict(declared))
         protocol = Protocol(
             **specs,
             conditions=conditions or (Condition("default", specs["controller"]),),
@@ -528,43 +529,27 @@ def design_damping(raw: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _label(x: float) -> str:
-    """A number as a condition-name fragment: 0.25 -> 0.25, 60.0 -> 60, 67.5 -> 67.5."""
-    return f"{x:g}"
+def generated_conditions(
+    specs: Mapping[str, Any], declared: Mapping[str, Any] | None = None
+) -> tuple[Condition, ...]:
+    """Conditions a task implies when the file lists none: its declaration's ``conditions``
+    (`study.tasks.registry.TaskKind`), given the ``[controller]`` spec and the task's own table.
 
+    ``stability-probe``: the grid alphas x dampings (`study.tasks.stability_probe.probe_grid`,
+    000 Section V). ``disturbance``: one per damping fraction
+    (`study.tasks.disturbance.damping_fractions`, 001 Section 5.4). Others: none.
 
-def generated_conditions(specs: Mapping[str, Any]) -> tuple[Condition, ...]:
-    """Conditions a task implies when the file lists none.
-
-    ``stability-probe``: the grid alphas x dampings, named ``a<alpha>-d<D>`` (mass_scale_alpha
-    and damping_ns_per_m set, Section V of 000). ``disturbance``: one per damping fraction,
-    named ``d<percent>`` (damping = fraction x reference, or the fraction of the design minimum
-    when there is no reference, 001 Section 5.4). Others: none.
+    Args:
+        specs: The protocol's schema tables by `Protocol` attribute (``meta``, ``controller``, ...).
+        declared: The tables run-time kinds declare, by TOML name (`Protocol.task_tables`).
     """
-    base: ControllerSpec = specs["controller"]
-    task = specs["meta"].task
-    if task == "stability-probe":
-        probe = specs["stability_probe"]
-        return tuple(
-            Condition(
-                f"a{_label(a)}-d{_label(d)}",
-                dataclasses.replace(base, mass_scale_alpha=a, damping_ns_per_m=(d, d, d)),
-            )
-            for a in probe.alphas
-            for d in probe.dampings_ns_per_m
-        )
-    if task == "disturbance":
-        dist = specs["disturbance"]
-        out = []
-        for frac in dist.fractions:
-            if dist.reference_damping_ns_per_m is None:  # fractions of the design minimum
-                spec = dataclasses.replace(base, damping_fraction_of_minimum=frac)
-            else:
-                d = frac * dist.reference_damping_ns_per_m
-                spec = dataclasses.replace(base, damping_ns_per_m=(d, d, d))
-            out.append(Condition(f"d{_label(100 * frac)}", spec))
-        return tuple(out)
-    return ()
+    kind = get_task(specs["meta"].task)
+    if kind.conditions is None:
+        return ()
+    attrs = {name: attr for name, attr, _ in tables()}
+    name = kind.table or ""
+    table = specs[attrs[name]] if name in attrs else (declared or {}).get(name)
+    return kind.conditions(specs["controller"], table)
 
 
 def dump_toml(doc: Mapping[str, Any], comment: str = "") -> str:

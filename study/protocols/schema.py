@@ -37,6 +37,7 @@ from typing import Any, Final, Literal, get_args, get_origin, get_type_hints
 from study.protocols.errors import FieldError
 from study.robots.catalog import DEFAULT_INERTIAL_SETS, INERTIAL_SETS
 from study.tasks.registry import BUILTIN, declared_tables, kinds
+from study.tasks.registry import get as get_task
 
 TASKS: Final[tuple[str, ...]] = tuple(BUILTIN)
 """The built-in tasks a protocol may run (`study.tasks` has one module per task); a protocol
@@ -57,6 +58,11 @@ PER_ROBOT_TABLES: Final = ("robot", "controller")
 
 DAMPING_MINIMUM: Final = "minimum"
 """``damping_ns_per_m = "minimum"``: the damping is the stability design's minimum (fraction 1)."""
+
+def condition_label(x: float) -> str:
+    """A number as a fragment of a generated condition's name: 0.25 -> 0.25, 60.0 -> 60."""
+    return f"{x:g}"
+
 
 NONE: Final = "none"
 """The string that clears an optional entry (TOML has no null), in a file or in ``--set``."""
@@ -693,12 +699,11 @@ class Protocol:
         raise KeyError(f"no condition {name!r}; conditions: {names}")
 
     def check(self) -> None:
-        """Rules across tables: the force starts within the trial; the robot runs the controller."""
-        if self.meta.task == "force-step" and self.force.start_s >= self.meta.duration_s:
-            raise FieldError(
-                "force.start_s",
-                f"= {self.force.start_s:g} must be < protocol.duration_s = {self.meta.duration_s:g}",
-            )
+        """Rules across tables: the task's own rule (its declaration's ``check``, e.g.
+        force-step's force starts within the trial); the robot runs the controller."""
+        rule = get_task(self.meta.task).check
+        if rule is not None:
+            rule(self)
         name = self.robot.name
         named = [("controller", self.controller)]
         named += [(f"conditions.{c.name}", c.controller) for c in self.conditions]

@@ -28,8 +28,8 @@ on an axis (margin = used / minimum < 1) is refused (`BelowMinimumError`) unless
 ``below_minimum = "deliberate"``.
 
 The check applies to protocols whose robot is the Smart Six under admittance control in a task
-with the human arm on the handle (`DESIGN_TASKS`); `DesignNotApplicableError` says why another
-protocol is not covered.
+with the human arm on the handle (`design_tasks`: the kinds declared with ``stability_design``);
+`DesignNotApplicableError` says why another protocol is not covered.
 """
 
 from __future__ import annotations
@@ -47,13 +47,12 @@ from study.protocols.schema import Condition, ControllerSpec, Protocol
 from study.stability.errors import StabilityDesignError
 from study.stability.tables import DesignSettings, GainRow, posture_min_damping
 from study.subjects.params import SubjectParams
+from study.tasks import registry
 
 DESIGN_ROBOTS = ("smartsix",)
 """Robots the design of 001 applies to (M_r, K_r and the postures of 001 Table 2)."""
 DESIGN_KIND = "admittance"
 """The controller the design is for: the admittance filter 1 / (M s^2 + D s) of 001 Section 4."""
-DESIGN_TASKS = ("linear-guidance", "circular-guidance", "disturbance")
-"""Tasks with the arm of 001 Section 3 on the handle (the loop the circle criterion is about)."""
 DESIGN_AXES = ("x", "y")
 """Axes of the design (001 Section 4, Table 6)."""
 DESIGN_SETTINGS = DesignSettings(delay="pade1", flexible=False)
@@ -167,39 +166,47 @@ def uses_design(protocol: Protocol) -> bool:
     return any(c.controller.damping_fraction_of_minimum is not None for c in protocol.conditions)
 
 
+def design_tasks() -> tuple[str, ...]:
+    """Tasks with the arm of 001 Section 3 on the handle (the loop the circle criterion is
+    about): the registered kinds declared with ``stability_design`` (`TaskKind`), in registry
+    order (linear-guidance, circular-guidance, disturbance)."""
+    return tuple(kind.name for kind in registry.all_kinds() if kind.stability_design)
+
+
 def check_applicable(protocol: Protocol) -> None:
     """Raise `DesignNotApplicableError` naming the file, key and what the design covers."""
-    where = protocol.source_path
+    gap = _first_gap(protocol)
+    if gap is None:
+        return
+    what, key = gap
     covers = (
         f"the stability design of 001 applies to robot.name = {' or '.join(map(repr, DESIGN_ROBOTS))} "
         f"with controller.kind = {DESIGN_KIND!r} and constant damping, in the tasks "
-        f"{', '.join(DESIGN_TASKS)}"
+        f"{', '.join(design_tasks())}"
     )
+    joined = f"{what}; {covers}" if key == "controller.mass_kg" else f"{what}: {covers}"
+    raise DesignNotApplicableError(f"{protocol.source_path}: {joined}", key=key)
+
+
+def _first_gap(protocol: Protocol) -> tuple[str, str] | None:
+    """What puts ``protocol`` outside the design, first found, and its key; None: covered."""
     if protocol.robot.name not in DESIGN_ROBOTS:
-        raise DesignNotApplicableError(
-            f"{where}: robot.name = {protocol.robot.name!r}: {covers}", key="robot.name"
-        )
-    if protocol.meta.task not in DESIGN_TASKS:
-        raise DesignNotApplicableError(
-            f"{where}: protocol.task = {protocol.meta.task!r}: {covers}", key="task"
-        )
+        return f"robot.name = {protocol.robot.name!r}", "robot.name"
+    if not registry.get(protocol.meta.task).stability_design:
+        return f"protocol.task = {protocol.meta.task!r}", "task"
     for c in protocol.conditions:
         spec = c.controller
         if spec.kind != DESIGN_KIND:
-            raise DesignNotApplicableError(
-                f"{where}: conditions.{c.name}.kind = {spec.kind!r}: {covers}", key="controller.kind"
-            )
+            return f"conditions.{c.name}.kind = {spec.kind!r}", "controller.kind"
         if spec.damping_law != "constant":
-            raise DesignNotApplicableError(
-                f"{where}: conditions.{c.name}.damping_law = {spec.damping_law!r}: {covers}",
-                key="controller.damping_law",
-            )
+            return f"conditions.{c.name}.damping_law = {spec.damping_law!r}", "controller.damping_law"
         if spec.mass_scale_alpha is not None or spec.mass_law != "constant":
-            raise DesignNotApplicableError(
-                f"{where}: conditions.{c.name}: the design needs the virtual mass in "
-                f"controller.mass_kg (mass_scale_alpha and mass_law are for the LWR4 of 000); {covers}",
-                key="controller.mass_kg",
+            return (
+                f"conditions.{c.name}: the design needs the virtual mass in controller.mass_kg "
+                "(mass_scale_alpha and mass_law are for the LWR4 of 000)",
+                "controller.mass_kg",
             )
+    return None
 
 
 def design_posture(protocol: Protocol, condition: Condition) -> str:

@@ -28,6 +28,7 @@ target's speed in the second over the first ``RESPONSE_WINDOW_S`` after the puls
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import TYPE_CHECKING
 
@@ -35,7 +36,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from study.protocols.schema import DisturbanceSpec
+from study.protocols.schema import Condition, ControllerSpec, DisturbanceSpec, condition_label
 from study.robots.plant import Plant
 from study.sim.sources import WrenchSource
 from study.subjects.delay import DelayLine
@@ -214,6 +215,21 @@ def build(spec: TrialSpec, plant: Plant, rng: np.random.Generator) -> Disturbanc
     )
 
 
+def damping_fractions(base: ControllerSpec, dist: DisturbanceSpec) -> tuple[Condition, ...]:
+    """The conditions of a disturbance file that lists none: one per damping fraction, named
+    ``d<percent>``; damping = fraction x reference, or the fraction of the design minimum
+    (``damping_fraction_of_minimum``) when there is no reference (001 Section 5.4)."""
+    out = []
+    for frac in dist.fractions:
+        if dist.reference_damping_ns_per_m is None:
+            spec = dataclasses.replace(base, damping_fraction_of_minimum=frac)
+        else:
+            d = frac * dist.reference_damping_ns_per_m
+            spec = dataclasses.replace(base, damping_ns_per_m=(d, d, d))
+        out.append(Condition(f"d{condition_label(100 * frac)}", spec))
+    return tuple(out)
+
+
 TASK = register(
     TaskKind(
         name="disturbance",
@@ -230,5 +246,7 @@ TASK = register(
         analysis_plan="disturbance",
         report_sections=("table7", "fig28", "force_time"),
         report_default=("table7", "fig28"),
+        conditions=damping_fractions,
+        stability_design=True,
     )
 )

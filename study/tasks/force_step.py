@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
+from study.protocols.errors import FieldError
 from study.protocols.schema import ForceSpec
 from study.sim.sources import ConstantForce
 from study.tasks.metrics import FORCE, VEL, work_done
@@ -19,6 +20,7 @@ from study.tasks.registry import TaskKind, register
 from study.tasks.task import FloatArray, TrialTask
 
 if TYPE_CHECKING:
+    from study.protocols.schema import Protocol
     from study.robots.plant import Plant
     from study.trial_spec import TrialSpec
 
@@ -71,6 +73,13 @@ def build(spec: TrialSpec, plant: Plant, rng: np.random.Generator) -> ForceStepT
     return ForceStepTask(force.newton, force.start_s)
 
 
+def check_starts_within_trial(protocol: Protocol) -> None:
+    """The force step starts within the trial: ``force.start_s < protocol.duration_s``."""
+    start_s, duration_s = protocol.force.start_s, protocol.meta.duration_s
+    if start_s >= duration_s:
+        raise FieldError("force.start_s", f"= {start_s:g} must be < protocol.duration_s = {duration_s:g}")
+
+
 TASK = register(
     TaskKind(
         name="force-step",
@@ -83,5 +92,6 @@ TASK = register(
         analysis_plan="force-step",
         report_sections=("step_response", "force_time"),
         report_default=("step_response",),
+        check=check_starts_within_trial,
     )
 )

@@ -269,6 +269,7 @@ LINEAR = register(
         analysis_plan="linear-guidance",
         report_sections=REPORT_SECTIONS,
         report_default=REPORT_SECTIONS,
+        stability_design=True,
     )
 )
 CIRCULAR = register(
@@ -283,5 +284,6 @@ CIRCULAR = register(
         analysis_plan="circular-guidance",
         report_sections=REPORT_SECTIONS,
         report_default=REPORT_SECTIONS,
+        stability_design=True,
     )
 )

@@ -27,12 +27,13 @@ import importlib
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Final
+from typing import TYPE_CHECKING, Any, Final
 
 if TYPE_CHECKING:
     import numpy as np
 
     from study.control.controller import Controller
+    from study.protocols.schema import Condition, ControllerSpec, Protocol
     from study.robots.model import ControlModel
     from study.robots.plant import Plant
     from study.tasks.task import TrialTask
@@ -43,6 +44,12 @@ BuildTask = Callable[["TrialSpec", "Plant", "np.random.Generator"], "TrialTask"]
 BuildController = Callable[["TrialSpec", "ControlModel", float], "Controller"]
 """Builds the controller of a trial whose ``controller.kind`` is ``trajectory`` (the robot moves
 the handle along a motion the task programs): (spec, control model, control period [s])."""
+GenerateConditions = Callable[["ControllerSpec", Any], "tuple[Condition, ...]"]
+"""The conditions a task implies when its protocol file lists none: (the ``[controller]`` spec,
+the task's own table) -> conditions (the loader's `generated_conditions`)."""
+CheckProtocol = Callable[["Protocol"], None]
+"""A rule across the protocol's tables that the task needs (e.g. its force starts within the
+trial); raises `study.protocols.errors.FieldError` naming the dotted key."""
 
 BUILTIN: Final[dict[str, str]] = {
     "force-step": "study.tasks.force_step",
@@ -75,6 +82,12 @@ class TaskKind:
         report_default: The sections its report shows when the plan names none.
         controller: Builds its controller when the condition's ``controller.kind`` is
             ``trajectory`` (`BuildController`); None: the task runs no programmed motion.
+        conditions: The conditions it implies when the file lists none (`GenerateConditions`);
+            None: the protocol's one condition "default".
+        check: Its rule across the protocol's tables (`CheckProtocol`), run by
+            `Protocol.check` after the tables' own; None: none.
+        stability_design: The stability design of 001 covers it (the human arm on the handle of
+            the admittance-controlled Smart Six, `study.stability.check.check_applicable`).
     """
 
     name: str
@@ -88,6 +101,9 @@ class TaskKind:
     report_sections: tuple[str, ...] = ()
     report_default: tuple[str, ...] = ()
     controller: BuildController | None = None
+    conditions: GenerateConditions | None = None
+    check: CheckProtocol | None = None
+    stability_design: bool = False
 
     @property
     def module(self) -> str:

@@ -27,6 +27,7 @@ Section VII-A, built by `study.stability.region`; ``alpha`` is then NaN in the m
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import TYPE_CHECKING
 
@@ -34,7 +35,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from study.protocols.schema import ProbeSpec
+from study.protocols.schema import Condition, ControllerSpec, ProbeSpec, condition_label
 from study.robots.plant import Plant
 from study.sim.sources import WrenchSource
 from study.subjects.arm import principal_frame
@@ -178,6 +179,19 @@ def build(spec: TrialSpec, plant: Plant, rng: np.random.Generator) -> ProbeTask:
     return ProbeTask(hand, alpha, float(c.damping_ns_per_m[AXES[axis]]), axis)
 
 
+def probe_grid(base: ControllerSpec, probe: ProbeSpec) -> tuple[Condition, ...]:
+    """The conditions of a probe file that lists none: the grid alphas x dampings, named
+    ``a<alpha>-d<D>`` (mass_scale_alpha and damping_ns_per_m set, 000 Section V)."""
+    return tuple(
+        Condition(
+            f"a{condition_label(a)}-d{condition_label(d)}",
+            dataclasses.replace(base, mass_scale_alpha=a, damping_ns_per_m=(d, d, d)),
+        )
+        for a in probe.alphas
+        for d in probe.dampings_ns_per_m
+    )
+
+
 TASK = register(
     TaskKind(
         name="stability-probe",
@@ -193,5 +207,6 @@ TASK = register(
         analysis_plan="stability-probe",
         report_sections=("probe_grid", "region", "force_time"),
         report_default=("probe_grid", "region"),
+        conditions=probe_grid,
     )
 )
