@@ -458,3 +458,17 @@ def test_report_falls_back_on_the_tasks_default_plan(
             _default_plan(tmp_path)
     assert exited.value.exit_code == 2
     assert "looked for analysis/pilot-7.toml or analysis/no-such-plan.toml" in capsys.readouterr().err
+
+
+def test_a_declared_table_needs_its_dataclass_and_one_meaning() -> None:
+    """A kind naming a table without its dataclass is refused, as is a second kind reading the same
+    table as another dataclass; the same table with the same dataclass is shared (just inside)."""
+    with pytest.raises(ValueError, match=r"declares table \[toy\] but no spec_type"):
+        registry.register(dataclasses.replace(TABLE_TOY, name="toy-bare", spec_type=None))
+    with registry.registered(TABLE_TOY):
+        clash = r"table \[toy\] is read by task 'toy-table' as ToySpec, not ForceSpec"
+        with pytest.raises(ValueError, match=clash):
+            registry.register(dataclasses.replace(TABLE_TOY, name="toy-other", spec_type=ForceSpec))
+        with registry.registered(dataclasses.replace(TABLE_TOY, name="toy-twin")):
+            assert registry.declared_tables() == (("toy", ToySpec),)
+    assert "toy-bare" not in registry.kinds() and "toy-other" not in registry.kinds()

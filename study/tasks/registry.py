@@ -125,7 +125,8 @@ def register(kind: TaskKind) -> TaskKind:
 
     Raises:
         ValueError: ``kind.name`` is registered by another module, or is a built-in kind of
-            another module (`BUILTIN`).
+            another module (`BUILTIN`); it names a table without its dataclass, or a table
+            another registered kind reads with another dataclass.
     """
     owner = BUILTIN.get(kind.name)
     held = _REGISTERED.get(kind.name)
@@ -133,6 +134,15 @@ def register(kind: TaskKind) -> TaskKind:
         raise ValueError(f"task {kind.name!r} is declared by {owner}, not {kind.module}")
     if held is not None and held.module != kind.module:
         raise ValueError(f"task {kind.name!r} is already registered by {held.module}")
+    if kind.table is not None and kind.spec_type is None:
+        raise ValueError(f"task {kind.name!r} declares table [{kind.table}] but no spec_type (its dataclass)")
+    for other in _REGISTERED.values():
+        if other.name != kind.name and other.table == kind.table and other.spec_type is not kind.spec_type:
+            raise ValueError(
+                f"task {kind.name!r}: table [{kind.table}] is read by task {other.name!r} as "
+                f"{getattr(other.spec_type, '__name__', other.spec_type)}, not "
+                f"{getattr(kind.spec_type, '__name__', kind.spec_type)}"
+            )
     _REGISTERED[kind.name] = kind
     return kind
 
