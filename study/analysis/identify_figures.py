@@ -236,7 +236,8 @@ def figure17(circle: pd.DataFrame, path: Path) -> Path:
     r = float(circle["radius_m"].iloc[0])
     n = int(circle["subjects"].iloc[0])
     caption = (
-        f"Stiffness along the circle of radius {r:.2f} m around P3, n = {n} subjects (001 Fig. 17): "
+        f"Stiffness along the circle of radius {r:.2f} m around P3, n = {n} subject{'s' * (n != 1)} "
+        "(001 Fig. 17): "
         "K(x, y) = K_135(x) + K_234(y) - K(P3) from the Table 4 quadratics of both paths; sigma 1 "
         "adds a."
     )
