@@ -130,3 +130,26 @@ def test_fig17_needs_both_paths_and_says_which_postures_it_has() -> None:
     one_path = r[r["posture"] != "P2"]  # P1-P3-P5 only: just outside
     assert idf.circle_stiffness(idf.quadratic_fits(one_path)).empty
     assert "these runs cover P1, P3, P4, P5" in idf.circle_skipped(one_path)
+
+
+def test_fig17_circle_is_the_subject_models_eq2_along_the_circle() -> None:
+    # reference: the sampled subjects' own eq.-(2) laws (par along x, lat along y, measured from
+    # P3), evaluated on the circle; the fit sees only noise-free results at the five postures
+    root = Path(__file__).resolve().parent.parent
+    subjects = sample_cohort(load_cohort(root / "subjects" / "bascetta2020.toml"), 3)
+    par = [s.stiffness_delay_model("par") for s in subjects]
+    lat = [s.stiffness_delay_model("lat") for s in subjects]
+    rows = [
+        {"subject": s.subject_id, "posture": posture, "sigma": sigma,
+         "k_xx_n_per_m": p.stiffness(x - 0.95, sigma), "k_yy_n_per_m": q.stiffness(y - 0.10, sigma)}
+        for s, p, q in zip(subjects, par, lat, strict=True)
+        for posture, (x, y, _) in idf.TABLE2_M.items()
+        for sigma in (0.0, 1.0)
+    ]  # fmt: skip
+    circle = idf.circle_stiffness(idf.quadratic_fits(pd.DataFrame(rows)), n_points=25)
+    for r in circle.itertuples():
+        for sigma in (0, 1):
+            kxx = np.mean([p.stiffness(r.x_m - 0.95, sigma) for p in par])
+            kyy = np.mean([q.stiffness(r.y_m - 0.10, sigma) for q in lat])
+            assert getattr(r, f"k_xx_sigma{sigma}_n_per_m") == pytest.approx(kxx, rel=1e-6)
+            assert getattr(r, f"k_yy_sigma{sigma}_n_per_m") == pytest.approx(kyy, rel=1e-6)
