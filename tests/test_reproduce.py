@@ -285,3 +285,42 @@ def test_a_finished_step_is_not_rerun(tmp_path: Path) -> None:
     (tmp_path / "region.csv").write_text("axis\n")
     assert _finished(region, tmp_path)
     assert not _finished(("report", "{out}"), tmp_path)
+
+
+def test_a_folder_is_reused_only_by_the_variant_that_ran_it(tmp_path: Path) -> None:
+    """A quick folder resumed as a full reproduction is refused (it would pass quick results off as
+    the full record); the same variant is reused without running anything."""
+    from study.reproduce.experiments import Experiment, ExperimentError, run_experiment
+
+    root = Path(__file__).resolve().parents[1]
+    exp = Experiment(
+        "listing", "the protocols", full=(("protocols", "--dir", "protocols"),), quick=(("protocols",),)
+    )
+    said: list[str] = []
+    run_experiment(exp, tmp_path, True, said.append, root)
+    assert any("[1/1]: study protocols" in line for line in said)
+    said.clear()
+    run_experiment(exp, tmp_path, True, said.append, root)
+    assert said == [f"  listing: reused ({tmp_path / 'listing'})"]
+    with pytest.raises(ExperimentError, match="other commands than the full variant"):
+        run_experiment(exp, tmp_path, False, said.append, root)
+
+
+@pytest.mark.parametrize(
+    ("extra", "needle"),
+    [
+        (["--quick", "--docs", "{tmp}/r.md"], "full run only"),
+        (["--docs", "{tmp}"], "is a folder"),
+        (["--docs", "{tmp}/missing/r.md"], "does not exist"),
+    ],
+)
+def test_docs_is_checked_before_anything_runs(tmp_path: Path, extra: list[str], needle: str) -> None:
+    from typer.testing import CliRunner
+
+    from study.cli import app
+
+    out = tmp_path / "rec"
+    args = ["reproduce", "000", "--out", str(out), *(a.replace("{tmp}", str(tmp_path)) for a in extra)]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 2 and "--docs" in result.output and needle in result.output
+    assert not out.exists()

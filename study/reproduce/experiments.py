@@ -7,6 +7,7 @@ run once per record; a folder with a ``.done`` marker is reused (a stopped repro
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -19,6 +20,8 @@ Argv = tuple[str, ...]
 
 DONE = ".done"
 """Marker written into an experiment's folder once every step has succeeded."""
+STEPS = ".steps"
+"""The command lines an experiment folder was run with (a resume must ask for the same)."""
 
 
 @dataclass(frozen=True)
@@ -74,12 +77,22 @@ def _nice() -> None:  # pragma: no cover - runs in the child
 def run_experiment(exp: Experiment, root: Path, quick: bool, echo: Callable[[str], None], cwd: Path) -> Path:
     """Run ``exp`` into ``root/<key>`` unless done already; each step's output goes to its log."""
     out = root / exp.key
-    if (out / DONE).exists():
+    steps = exp.steps(quick)
+    marker = json.dumps([list(argv) for argv in steps])
+    recorded = out / STEPS
+    if recorded.exists() and recorded.read_text().strip() != marker:
+        variant = "quick" if quick else "full"
+        raise ExperimentError(
+            f"{out} holds {exp.key} run with other commands than the {variant} variant's "
+            f"({recorded} records them): give a new --out, or remove {out}"
+        )
+    if (out / DONE).exists() and recorded.exists():
         echo(f"  {exp.key}: reused ({out})")
         return out
+    out.mkdir(parents=True, exist_ok=True)
+    recorded.write_text(marker + "\n")
     logs = root / "logs"
     logs.mkdir(parents=True, exist_ok=True)
-    steps = exp.steps(quick)
     for i, argv in enumerate(steps):
         if _finished(argv, out):
             continue  # a finished step left by a stopped reproduction
@@ -93,7 +106,6 @@ def run_experiment(exp: Experiment, root: Path, quick: bool, echo: Callable[[str
         echo(f"    done in {time.monotonic() - started:.0f} s (exit {code}, log {log})")
         if code not in (0, 1):  # 1: a run with failed trials, still judged
             raise ExperimentError(f"{exp.key}: `study {' '.join(argv)}` exited {code}; see {log}")
-    out.mkdir(parents=True, exist_ok=True)
     (out / DONE).write_text("ok\n")
     return out
 

@@ -47,7 +47,7 @@ EXPERIMENTS = (
                 "--mass",
                 "axis",
                 "--dampings",
-                "60",
+                "5,20,40,60",
                 "--jobs",
                 "2",
                 "--out",
@@ -292,7 +292,10 @@ def fig11(folders: Folders) -> Evaluation:
         _, dci, _, n_dci = log_column_stats(folder, f"dci-{inertia}", "dci")
         _, man, _, n_man = log_column_stats(folder, f"man-{inertia}", "dci")
         if n_dci == 0 or n_man == 0:
-            ev.notes.append(f"{inertia} inertia: no completed logged trial in dci-{inertia} or man-{inertia}")
+            empty = [c for c, n in ((f"dci-{inertia}", n_dci), (f"man-{inertia}", n_man)) if n == 0]
+            ev.notes.append(
+                f"{inertia} inertia not compared: no completed logged trial in {' or '.join(empty)}"
+            )
             continue
         ev.ordered(
             f"mean DCI, {inertia} inertia: DCI minimisation below manipulability",
