@@ -129,6 +129,11 @@ def show(
     e = estimate_run_time(path)
     typer.echo(
         f"run time (measured here on two short trials: {e.setup_s:.2f} s setup, "
-        f"{e.wall_per_sim_s:.2f} s per simulated s): at most {e.wall_s(jobs) / 60:.1f} min "
+        f"{e.wall_per_sim_s:.2f} s per simulated s): at most {_duration(e.wall_s(jobs))} "
         f"with --jobs {jobs} (every trial to its duration_s)"
     )
+
+
+def _duration(seconds: float) -> str:
+    """A run time in words: seconds below two minutes (``45 s``), else minutes (``3.4 min``)."""
+    return f"{seconds:.0f} s" if seconds < 120 else f"{seconds / 60:.1f} min"

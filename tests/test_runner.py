@@ -85,3 +85,22 @@ def test_guidance_out_of_time_is_a_timeout_with_its_event() -> None:
     assert out.events["name"].iloc[-1] == "timeout"
     assert out.events["t_s"].iloc[-1] == pytest.approx(2.0)
     assert np.isnan(float(out.row["time_s"]))  # type: ignore[arg-type]
+
+
+def test_the_manifest_revision_says_when_the_checkout_differs_from_its_commit(tmp_path: Path) -> None:
+    import subprocess
+
+    from study.runner import _git_revision
+
+    def git(*args: str) -> None:
+        subprocess.run(["git", "-C", str(tmp_path), *args], check=True, capture_output=True)
+
+    git("init", "-q")
+    (tmp_path / "a.txt").write_text("one\n")
+    git("add", "a.txt")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "one")
+    rev = ["git", "-C", str(tmp_path), "rev-parse", "HEAD"]
+    head = subprocess.run(rev, capture_output=True, text=True).stdout
+    assert _git_revision(tmp_path) == head.strip()
+    (tmp_path / "a.txt").write_text("two\n")
+    assert _git_revision(tmp_path) == head.strip() + " (with uncommitted changes)"

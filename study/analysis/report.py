@@ -274,7 +274,7 @@ def _blocks(
     if plan.comparisons:
         labels = {m: display.label(m) for m in plan.metrics}
         b += [
-            Block("h2", "Comparisons (Table I layout of 000)"),
+            Block("h2", "Comparisons (h and p per metric and pair, as 000 Table I lays them out)"),
             Block("table", f"h = 1: the means differ at alpha = {plan.alpha}; n = {unit} of a, b",
                   table_i_frame(tt, labels)),
             Block("table", f"The tests in detail (t of a - b; n = {unit}; effect with its "
