@@ -324,3 +324,23 @@ def test_docs_is_checked_before_anything_runs(tmp_path: Path, extra: list[str], 
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 2 and "--docs" in result.output and needle in result.output
     assert not out.exists()
+
+
+def test_the_record_commit_ignores_only_its_own_docs_file(tmp_path: Path) -> None:
+    import subprocess
+
+    from study.reproduce.run import _commit
+
+    def git(*args: str) -> None:
+        subprocess.run(["git", "-C", str(tmp_path), *args], check=True, capture_output=True)
+
+    git("init", "-q")
+    for name in ("record.md", "code.py"):
+        (tmp_path / name).write_text("one\n")
+    git("add", "record.md", "code.py")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "one")
+    (tmp_path / "record.md").write_text("the other seed's part, rewritten\n")
+    assert "uncommitted" not in _commit(tmp_path, tmp_path / "record.md")
+    assert "uncommitted" in _commit(tmp_path)
+    (tmp_path / "code.py").write_text("two\n")
+    assert _commit(tmp_path, tmp_path / "record.md").endswith("(with uncommitted changes)")

@@ -46,7 +46,9 @@ def judge_all(items: tuple[Item, ...], folders: Folders) -> list[Judged]:
     return out
 
 
-def _commit(cwd: Path) -> str:
+def _commit(cwd: Path, docs: Path | None = None) -> str:
+    """The checkout's commit, marked when a tracked file differs from it (the record's own
+    ``docs`` file, which the other seed's run rewrites, excepted)."""
     try:
         head = subprocess.run(
             ["git", "rev-parse", "--short", "HEAD"], cwd=cwd, capture_output=True, text=True
@@ -57,7 +59,11 @@ def _commit(cwd: Path) -> str:
     except OSError:
         return "unknown"
     text = head.stdout.strip() or "unknown"
-    return f"{text} (with uncommitted changes)" if dirty.stdout.strip() else text
+    own = docs.resolve() if docs is not None else None
+    changed = [
+        line[3:] for line in dirty.stdout.splitlines() if own is None or (cwd / line[3:]).resolve() != own
+    ]
+    return f"{text} (with uncommitted changes)" if changed else text
 
 
 def reproduce(
@@ -72,7 +78,7 @@ def reproduce(
     minutes = (time.monotonic() - started) / 60
     header = [
         f"Written by `study reproduce {seed}{' --quick' if quick else ''} --out {out}` from commit "
-        f"{_commit(cwd)} on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; "
+        f"{_commit(cwd, docs)} on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; "
         f"{'quick (reduced cohorts)' if quick else 'full'} run, {minutes:.1f} min on this machine.",
         "Verdicts are computed from the results by study/reproduce/ (never written by hand): "
         "reproduced = every direction and every magnitude claim holds; reproduced in direction only = "
