@@ -144,14 +144,19 @@ def test_fig15_var_slower_than_hconst_is_not_reproduced(tmp_path: Path) -> None:
 
 
 # ----------------------------------------------------------------------------- seed 001, Fig. 28, Table 7
-def _disturbance(tmp: Path, statuses: list[str], f_max: list[float], work: list[float]) -> dict[str, Path]:
+def _disturbance(
+    tmp: Path, statuses: list[str], f_max: list[float], work: list[float],
+    before: tuple[list[float], list[float]] | None = None,
+) -> dict[str, Path]:  # fmt: skip
     conds = ["d100", "d75", "d70", "d67.5"]
+    f_before, w_before = before or (f_max, work)
     folder = tmp / "dist"
     folder.mkdir()
     pd.DataFrame(
         {"trial_id": conds, "subject": "scripted", "condition": conds, "training": False, "status": statuses,
          "damping_ns_per_m": [41.0, 30.75, 28.7, 27.68], "f_max_n": f_max, "work_j": work,
-         "work_nominal_j": [6.07, 4.55, 4.25, 4.10], "stable": [int(s == "completed") for s in statuses]}
+         "work_nominal_j": [6.07, 4.55, 4.25, 4.10], "stable": [int(s == "completed") for s in statuses],
+         "f_max_before_n": f_before, "work_before_j": w_before}
     ).to_csv(folder / "results.csv", index=False)  # fmt: skip
     return {"disturbance-41": folder, "disturbance-design": folder}
 
@@ -167,6 +172,18 @@ def test_fig28_no_divergence_and_table7_rising_effort_are_not_reproduced(tmp_pat
     folders = _disturbance(tmp_path, ["completed"] * 4, [4.10, 4.25, 4.55, 6.07], [4.36, 4.52, 4.84, 6.45])
     assert verdict(seed001.fig28(folders).claims) == NOT_REPRODUCED
     assert verdict(seed001.table7(folders).claims) == NOT_REPRODUCED
+
+
+def test_table7_compares_a_stopped_trial_before_the_pulse_only(tmp_path: Path) -> None:
+    """d67.5 stopped at the speed limit: its whole-trial W is small because the trial is short (the
+    seed's way by artefact); before the pulse it is larger than at 100 %, so the claim fails."""
+    truncated = ([6.07, 4.55, 4.25, 4.10], [6.45, 4.84, 4.52, 4.36])
+    folders = _disturbance(tmp_path, ["completed"] * 3 + ["speed limit"], *truncated,
+                           before=([6.07, 4.55, 4.25, 4.10], [3.0, 3.2, 3.4, 3.6]))  # fmt: skip
+    ev = seed001.table7(folders)
+    w = next(c for c in ev.claims if c.text.startswith("W lower"))
+    assert "before the pulse" in w.text and not w.holds
+    assert verdict(ev.claims) == NOT_REPRODUCED
 
 
 def test_fig28_boundary_a_step_off_is_direction_only(tmp_path: Path) -> None:

@@ -658,17 +658,25 @@ def table7(folders: Folders) -> Evaluation:
     if not set(TABLE7) <= set(t.index):
         ev.missing("the four conditions of disturbance-41")
         return ev
+    # A trial the safety monitor stopped has a truncated F_max and W: compare the pair over the
+    # window both trials ran to their end, the one before the pulse, and say so.
+    stopped = [c for c in ("d67.5", "d100") if t.loc[c, "status"] != "completed"]
+    f_col, w_col, window = ("f_max_n", "work_j", "")
+    if stopped:
+        f_col, w_col = "f_max_before_n", "work_before_j"
+        window = f" (before the pulse: {', '.join(stopped)} stopped by the safety monitor)"
+        ev.notes.append(f"{', '.join(stopped)} did not complete: F_max and W compared before the pulse")
     ev.ordered(
-        "F_max lower at 67.5 % than at 100 %",
-        float(t.loc["d67.5", "f_max_n"]),
-        float(t.loc["d100", "f_max_n"]),
+        "F_max lower at 67.5 % than at 100 %" + window,
+        float(t.loc["d67.5", f_col]),
+        float(t.loc["d100", f_col]),
         ("67.5 %", "100 %"),
         "6.07 N at 41 N s/m, 4.10 N at 27.68 N s/m",
     )
     ev.ordered(
-        "W lower at 67.5 % than at 100 %",
-        float(t.loc["d67.5", "work_j"]),
-        float(t.loc["d100", "work_j"]),
+        "W lower at 67.5 % than at 100 %" + window,
+        float(t.loc["d67.5", w_col]),
+        float(t.loc["d100", w_col]),
         ("67.5 %", "100 %"),
         "6.45 J at 41 N s/m, 4.36 J at 27.68 N s/m",
     )
