@@ -361,3 +361,16 @@ def test_the_record_commit_ignores_only_its_own_docs_file(tmp_path: Path) -> Non
     assert "uncommitted" in _commit(tmp_path)
     (tmp_path / "code.py").write_text("two\n")
     assert _commit(tmp_path, tmp_path / "record.md").endswith("(with uncommitted changes)")
+
+
+def test_a_reused_experiment_keeps_its_wall_time(tmp_path: Path) -> None:
+    """The record's 'full run, X min' counts the experiments it reused at their recorded time."""
+    from study.reproduce.experiments import Experiment, run_experiment, run_seconds
+
+    root = Path(__file__).resolve().parents[1]
+    exp = Experiment("listing", "the protocols", full=(("protocols",),), quick=(("protocols",),))
+    out = run_experiment(exp, tmp_path, False, lambda _: None, root)
+    took = run_seconds(out)
+    assert took > 0.05  # a subprocess start at least
+    run_experiment(exp, tmp_path, False, lambda _: None, root)
+    assert run_seconds(out) == took

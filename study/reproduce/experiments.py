@@ -91,6 +91,7 @@ def run_experiment(exp: Experiment, root: Path, quick: bool, echo: Callable[[str
         return out
     out.mkdir(parents=True, exist_ok=True)
     recorded.write_text(marker + "\n")
+    begun = time.monotonic()
     logs = root / "logs"
     logs.mkdir(parents=True, exist_ok=True)
     for i, argv in enumerate(steps):
@@ -106,8 +107,16 @@ def run_experiment(exp: Experiment, root: Path, quick: bool, echo: Callable[[str
         echo(f"    done in {time.monotonic() - started:.0f} s (exit {code}, log {log})")
         if code not in (0, 1):  # 1: a run with failed trials, still judged
             raise ExperimentError(f"{exp.key}: `study {' '.join(argv)}` exited {code}; see {log}")
-    (out / DONE).write_text("ok\n")
+    (out / DONE).write_text(f"{time.monotonic() - begun:.1f}\n")  # its wall time [s]
     return out
+
+
+def run_seconds(folder: Path) -> float:
+    """The wall time [s] an experiment's folder took when it ran (0 if unknown)."""
+    try:
+        return float((folder / DONE).read_text().strip())
+    except (OSError, ValueError):
+        return 0.0
 
 
 def run_all(

@@ -9,7 +9,7 @@ from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
-from study.reproduce.experiments import run_all
+from study.reproduce.experiments import run_all, run_seconds
 from study.reproduce.items import Folders, Item
 from study.reproduce.record import Judged, html_page, judge, markdown, merge_docs
 from study.reproduce.verdict import Evaluation
@@ -72,10 +72,9 @@ def reproduce(
     """Run the seed's experiments into ``out`` and write record.md and record.html there (and the
     Markdown to ``docs`` when given, figure links relative to it)."""
     module = seed_module(seed)
-    started = time.monotonic()
     folders = run_all(module.EXPERIMENTS, out, quick, echo, cwd)
     judged = judge_all(module.ITEMS, folders)
-    minutes = (time.monotonic() - started) / 60
+    minutes = sum(run_seconds(f) for f in folders.values()) / 60  # reused experiments included
     header = [
         f"Written by `study reproduce {seed}{' --quick' if quick else ''} --out {out}` from commit "
         f"{_commit(cwd, docs)} on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; "
