@@ -392,9 +392,10 @@ def test_every_protocol_file_finds_its_task_and_table(path: Path) -> None:
 
 def _check_declaration(
     path: Path, overrides: list[str], monkeypatch: pytest.MonkeyPatch, exact: bool
-) -> None:
+) -> tuple[set[str], set[str], dict[str, object]]:
     """Run the first measured trial of a protocol, keeping its task (the kind's build wrapped):
-    the keys of the task's metrics and the names of its events are among those declared."""
+    the keys of the task's metrics and the names of its events are among those declared.
+    Returns (metric keys, event names, the results row)."""
     from study.runner import resolve_cohort, sample_subjects
 
     protocol = load_protocol(path, overrides)
@@ -416,10 +417,20 @@ def _check_declaration(
         assert keys == set(kind.metrics), sorted(set(kind.metrics) - keys)
     names = set(out.events["name"])
     assert names <= set(kind.events) | END_EVENTS, sorted(names - set(kind.events) - END_EVENTS)
+    return keys, names, out.row
+
+
+def _ended(names: set[str], row: dict[str, object]) -> bool:
+    """The events say how the trial ended: its status's event, or complete/end when it completed."""
+    status = str(row["status"])
+    return status in names if status != "completed" else bool(names & {"complete", "end"})
 
 
 def test_one_dof_writes_the_metrics_and_events_it_declares(monkeypatch: pytest.MonkeyPatch) -> None:
-    _check_declaration(ROOT / "protocols" / "one-dof.toml", [], monkeypatch, exact=True)
+    keys, names, row = _check_declaration(ROOT / "protocols" / "one-dof.toml", [], monkeypatch, exact=True)
+    assert keys == set(registry.get("one-dof").metrics)
+    assert _ended(names, row), names
+    assert keys <= set(row)  # what the task declared reached results.csv's row
 
 
 @pytest.mark.slow
@@ -427,7 +438,9 @@ def test_one_dof_writes_the_metrics_and_events_it_declares(monkeypatch: pytest.M
 def test_every_task_writes_only_the_metrics_and_events_it_declares(
     path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    _check_declaration(path, ["subjects.n=1"], monkeypatch, exact=False)
+    keys, names, row = _check_declaration(path, ["subjects.n=1"], monkeypatch, exact=False)
+    assert keys and keys <= set(row), sorted(keys - set(row))  # some metric, each in the results row
+    assert _ended(names, row), (names, row["status"])
 
 
 def test_old_imports_of_the_runner_still_work() -> None:
