@@ -12,7 +12,7 @@ numbers to the last bit (tests/test_butterworth.py compares them with scipy.sign
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -75,7 +75,7 @@ def butter_highpass_sos(order: int, wn: float) -> FloatArray:
     k_hp = 1.0 * np.real(np.prod(-np.asarray([], dtype=np.float64)) / np.prod(-p))
     fs2 = 2.0 * fs  # bilinear_zpk
     z_z = (fs2 + z_hp) / (fs2 - z_hp)
-    p_z = (fs2 + p_hp) / (fs2 - p_hp)
+    p_z = cast(ComplexArray, (fs2 + p_hp) / (fs2 - p_hp))
     k_z = k_hp * np.real(np.prod(fs2 - z_hp) / np.prod(fs2 - p_hp))
     return _sections(z_z, p_z, float(k_z))
 

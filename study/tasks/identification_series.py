@@ -64,6 +64,8 @@ from numpy.typing import NDArray
 from study.subjects.truth import principal_stiffness
 
 FloatArray = NDArray[np.float64]
+IndexArray = NDArray[np.intp]
+"""Sample indices (`window_indices`)."""
 
 
 def _lfilter() -> Any:
@@ -181,7 +183,7 @@ class TestRecord:
             raise ValueError(f"dt_s must be > 0, got {self.dt_s}")
 
 
-def window_indices(n_samples: int, starts: Sequence[int], window_samples: int) -> FloatArray:
+def window_indices(n_samples: int, starts: Sequence[int], window_samples: int) -> IndexArray:
     """Sample indices of the windows [start, start + window_samples) the fit uses; a window needs
     the sample before it (the AR(1) innovation) and the one after it (the hand's acceleration),
     so windows are clipped to [1, n - 2]."""
@@ -277,7 +279,7 @@ def _unpack(theta: FloatArray) -> tuple[FloatArray, FloatArray, float, float, fl
 
 
 def noise_force(
-    rec: TestRecord, theta: FloatArray, idx: FloatArray
+    rec: TestRecord, theta: FloatArray, idx: IndexArray
 ) -> tuple[FloatArray, FloatArray]:
     """The motor noise force w (len(idx), 2) [N] on the hand at samples ``idx`` under parameters
     ``theta`` (`N_PARAMS`), and the arm's force f (same shape) the model gives there:
@@ -302,7 +304,7 @@ def noise_force(
     return m * acc - rec.force_n[i, :2] - f, f
 
 
-def prediction_error(rec: TestRecord, theta: FloatArray, idx: FloatArray) -> FloatArray:
+def prediction_error(rec: TestRecord, theta: FloatArray, idx: IndexArray) -> FloatArray:
     """One-step prediction errors (len(idx) * 2,) [N] of the measured force (module docstring):
     the AR(1) innovation of w / g, scaled by the geometric mean of g and by (d_g + k_g dt) / m."""
     m, k_g, d_g = float(theta[6]), float(theta[7]), float(theta[8])
@@ -446,7 +448,7 @@ GRID_GRIP_DAMPING_NS_PER_M = tuple(float(d) for d in np.geomspace(5.0, 160.0, 7)
 
 
 def _linear_fit(
-    rec: TestRecord, idx: FloatArray, k_g: float, d_g: float, lag: int, a: float
+    rec: TestRecord, idx: IndexArray, k_g: float, d_g: float, lag: int, a: float
 ) -> tuple[FloatArray, float, FloatArray]:
     """Least squares of the hand's equation solved for its acceleration, linear in
     (1/m, K_I/m, K_R/m, D/m, b/m) for a given grip, delay (``lag`` samples) and noise pole:
@@ -458,7 +460,7 @@ def _linear_fit(
     x = x - rec.q_m[0]
     i = np.asarray(idx, dtype=int)
 
-    def rows(k: FloatArray) -> tuple[FloatArray, FloatArray]:
+    def rows(k: IndexArray) -> tuple[FloatArray, FloatArray]:
         acc = (v[k + 1, :2] - v[k, :2]) / rec.dt_s
         xd = x[np.maximum(k - lag, 0)]
         F = rec.force_n[k]
@@ -499,7 +501,7 @@ def _interior(S: FloatArray, floor: float) -> FloatArray:
     return (V * np.maximum(w, max(floor, 0.1 * float(w.max())))) @ V.T
 
 
-def initial_theta(rec: TestRecord, idx: FloatArray, tau_s: float, noise_pole: float = 0.95) -> FloatArray:
+def initial_theta(rec: TestRecord, idx: IndexArray, tau_s: float, noise_pole: float = 0.95) -> FloatArray:
     """A start for `fit_series` at delay ``tau_s``: the grip (on the grid `GRID_GRIP_*`) whose
     linear fit (`_linear_fit`) has the least prediction error, its arm (K = K_I + K_R projected
     on positive semi-definite, rho = trace K_R / trace K, clipped to [0, 1]) and the AR(1)
