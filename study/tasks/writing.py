@@ -250,8 +250,9 @@ class WritingTask(TrialTask):
         ``completion_tol_m`` of the end (in arc length) and it is within `END_REACH_M` of the end
         point (in the plane)."""
         left_m = self.path.length - float(self.samples_s[self._progress_i])
-        near_end = float(np.hypot(*(x[:2] - self.samples[-1, :2]))) <= END_REACH_M
-        return left_m <= self.completion_tol_m + 1e-12 and near_end
+        if not left_m <= self.completion_tol_m + 1e-12:  # checked first: the distance costs ~3 us
+            return False
+        return float(np.hypot(*(x[:2] - self.samples[-1, :2]))) <= END_REACH_M
 
     def reference_point(self) -> FloatArray:
         """The point of the figure the pen has reached (its progress along the path)."""
