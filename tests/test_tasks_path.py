@@ -82,3 +82,27 @@ def test_table_contact_force() -> None:
     slow = table.force(np.array([0.0, 0.0, 0.499]), np.array([0.0, 0.005, 0.0]))
     np.testing.assert_allclose(slow, [0.0, -1.0, 10.0])  # half the slip speed: half the friction
     assert table.in_contact(np.array([0, 0, 0.5003]), tol_m=0.0005)
+
+
+def test_table_force_equals_the_formula_bit_for_bit() -> None:
+    """The compiled table force is the formula of its docstring in Python floats, to the last bit
+    (the speed by `math.hypot`), in and out of contact, pushed or pulled along z, at rest and
+    sliding below and above the slip speed."""
+    table = Table(z_m=0.3, stiffness_n_per_m=2e4, damping_ns_per_m=100.0, friction=0.2, slip_speed_m_s=0.005)
+    rng = np.random.default_rng(5)
+    inside = 0
+    for _ in range(2000):
+        x = np.array([*rng.normal(0.0, 0.1, 2), 0.3 + rng.normal(0.0, 2e-3)])
+        v = rng.normal(0.0, 0.01, 3) * rng.choice([0.0, 0.1, 1.0, 10.0])
+        depth = 0.3 - float(x[2])
+        expected = [0.0, 0.0, 0.0]
+        if depth > 0.0:
+            inside += 1
+            normal = max(2e4 * depth - 100.0 * float(v[2]), 0.0)
+            speed = math.hypot(float(v[0]), float(v[1]))
+            expected[2] = normal
+            if speed > 0.0:
+                scale = 0.2 * normal * min(speed / 0.005, 1.0) / speed
+                expected[0], expected[1] = -scale * float(v[0]), -scale * float(v[1])
+        assert table.force(x, v).tolist() == expected
+    assert 500 < inside < 1500
