@@ -5,7 +5,9 @@ loop tau_m = tau_d + k_T (tau_d - tau_J)), including a reset and a rebound ``the
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
+import pytest
 
 from study.robots import lwr4
 from study.robots.plant import ArmPlant, TorquePlant
@@ -59,3 +61,31 @@ def test_tau_joint_is_a_fresh_array_each_period() -> None:
     plant.step(first.copy() + 1.0, np.zeros(3))
     assert plant.tau_joint is not held
     np.testing.assert_array_equal(held, kept)  # a reading taken earlier is not overwritten
+
+
+def test_native_period_equals_the_bindings_loop_bit_for_bit() -> None:
+    """The control period in one kernel calling MuJoCo's C ``mj_step`` (`study.robots.mj_native`)
+    leaves the same state, to the last bit, as the Python loop over the binding's
+    ``mujoco.mj_step`` (including a reset in between)."""
+    from study.robots import mj_native
+
+    if not mj_native.AVAILABLE:
+        pytest.skip("MuJoCo's C mj_step is not reachable from numba with these bindings")
+    native, loop = _plant(), _plant()
+    loop.native_step = False
+    assert native.native_step
+    rng = np.random.default_rng(11)
+    hold = native.tau_joint.copy()
+    for k in range(300):  # a joint PD about Q0, a noisy command and a random push at the tool
+        q, dq = native.sense().q, native.sense().dq
+        command = hold - 50.0 * (q - Q0) - 5.0 * dq + rng.normal(0.0, 0.1, hold.shape)
+        force = rng.normal(0.0, 2.0, 3)
+        native.step(command, force)
+        loop.step(command, force)
+        if k == 200:
+            native.reset(Q0)
+            loop.reset(Q0)
+        assert _state(native).tobytes() == _state(loop).tobytes(), f"period {k}"
+    assert native.time_s == loop.time_s > 0.09  # no divergence and reset by MuJoCo
+    assert not native.mj_data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
+    assert np.abs(native.mj_data.qvel).max() > 1e-3  # the arm moved

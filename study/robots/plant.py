@@ -26,6 +26,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from study.fp_order import matvec3
+from study.robots import mj_native
 from study.robots.description import RobotDescription, to_mjcf
 from study.robots.equilibrium import settle_at_rest
 from study.robots.hardware import HardwareEffects
@@ -170,6 +171,7 @@ class ArmPlant(Plant):
         self._qpos, self._qvel, self._qfrc = d.qpos, d.qvel, d.qfrc_applied
         self._tool_x = d.site_xpos[self.tool_site]
         self._tool_R = d.site_xmat[self.tool_site]  # row-major 3 x 3, a view
+        self._tool_R33 = self._tool_R.reshape(3, 3)  # the same memory as a (3, 3) view
         self._tool_com = d.xipos[self.tool_body]
         self._tool_xfrc = d.xfrc_applied[self.tool_body]
         self._sat_lo, self._sat_hi = -self.tau_max, self.tau_max
@@ -230,9 +232,8 @@ class ArmPlant(Plant):
 
     def sense(self) -> Sensors:
         d = self.mj_data
-        tau = self.tau_joint.copy()
-        if self.hw.torque_noise_nm > 0:
-            tau += self.rng.normal(0.0, self.hw.torque_noise_nm, self.n)
+        noise = self.hw.torque_noise_nm
+        tau = self.tau_joint + self.rng.normal(0.0, noise, self.n) if noise > 0 else self.tau_joint.copy()
         return Sensors(
             float(d.time),
             self._q_arm.copy() if self._q_arm is not None else self._qpos[self.qadr],
@@ -265,7 +266,7 @@ class ArmPlant(Plant):
         return self._tool_x.copy(), v
 
     def tool_rotation(self) -> FloatArray:
-        return self._tool_R.reshape(3, 3).copy()
+        return self._tool_R33.copy()
 
     # ------------------------------------------------------------------ step
     def step(self, command: FloatArray, wrench_tool: FloatArray) -> None:
@@ -349,6 +350,11 @@ class TorquePlant(ArmPlant):
         self._theta_row: FloatArray | None = None
         self._dtheta_row: FloatArray | None = None
         self._adr = np.stack([self.qadr, self.vadr]).astype(np.int64)
+        self.native_step = mj_native.AVAILABLE
+        """Run a control period's elastic sub-steps in one kernel calling MuJoCo's C ``mj_step``
+        (`study.robots.mj_native`); False: the binding's ``mujoco.mj_step`` in a Python loop
+        (the same physics, bit for bit)."""
+        self._mj_addresses = np.array([self.mj_model._address, self.mj_data._address], dtype=np.int64)
 
     def _actuate(self, command: FloatArray) -> FloatArray:
         tau_d = self._saturate(command)
@@ -370,15 +376,22 @@ class TorquePlant(ArmPlant):
             self.tau_joint = tau_joint - self._drive * self._qacc[self.vidx]  # behind the drive
             return
         work = self._joint_work()
-        _elastic_command(
-            applied, self._sat_lo, self._sat_hi, self.hw.torque_limits, work[_TAU_D], self._tool_x,
-            self._tool_com, force, self._tool_xfrc,
-        )  # fmt: skip
         gain, h = self.hw.torque_loop_gain, self.h
         qpos, qvel, qfrc, adr = self._qpos, self._qvel, self._qfrc, self._adr
-        for _ in range(self.substeps):
-            _transmission_rows(work, qpos, qvel, qfrc, adr, gain, h)
-            mujoco.mj_step(m, d)
+        if self.native_step:  # the same sub-steps in one compiled call (`study.robots.mj_native`)
+            _elastic_period(
+                self._mj_addresses, applied, self._sat_lo, self._sat_hi, self.hw.torque_limits, work,
+                self._tool_x, self._tool_com, force, self._tool_xfrc, qpos, qvel, qfrc, adr, gain, h,
+                self.substeps,
+            )  # fmt: skip
+        else:
+            _elastic_command(
+                applied, self._sat_lo, self._sat_hi, self.hw.torque_limits, work[_TAU_D], self._tool_x,
+                self._tool_com, force, self._tool_xfrc,
+            )  # fmt: skip
+            for _ in range(self.substeps):
+                _transmission_rows(work, qpos, qvel, qfrc, adr, gain, h)
+                mujoco.mj_step(m, d)
         self.tau_joint = work[_TAU_J].copy()
 
     def _joint_work(self) -> FloatArray:
@@ -441,6 +454,22 @@ def _transmission_rows(
         work[0], work[1], work[2], work[3], work[4], qpos, qvel, qfrc, adr[0], adr[1], work[5], gain, h,
         work[6],
     )
+
+
+@njit(cache=True)
+def _elastic_period(
+    mj: NDArray[np.int64], command: FloatArray, lo: FloatArray, hi: FloatArray, limits: bool,
+    work: FloatArray, p: FloatArray, com: FloatArray, force: FloatArray, xfrc: FloatArray,
+    qpos: FloatArray, qvel: FloatArray, qfrc: FloatArray, adr: NDArray[np.int64], gain: float,
+    h: float, substeps: int,
+) -> None:  # fmt: skip
+    """One control period of the elastic joints: `_elastic_command`, then per physics sub-step
+    `_transmission_rows` and MuJoCo's ``mj_step`` on the model and data at the addresses
+    ``mj`` (mjModel*, mjData*), as the Python loop of `TorquePlant._apply_and_advance` does."""
+    _elastic_command(command, lo, hi, limits, work[_TAU_D], p, com, force, xfrc)
+    for _ in range(substeps):
+        _transmission_rows(work, qpos, qvel, qfrc, adr, gain, h)
+        mj_native.mj_step(mj[0], mj[1])
 
 
 @njit(cache=True)
