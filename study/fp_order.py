@@ -13,8 +13,10 @@ rounded, in hardware or in software) where the BLAS kernels use one:
 * `matTvec3` (``A.T @ x``) and `scaled_gram3` (``(R * k) @ R.T``, ``dgemm``): the `dot3` chain;
 * `hypot` (CPython's ``math.hypot`` of two numbers: exact squares and sum, one correction step).
 
-From now on the order is the model's (tests/test_subjects_fp_order.py checks it against numpy
-and math on random inputs), independent of the BLAS build a later numpy ships with.
+From now on the order is the model's, independent of the BLAS build a later numpy ships with
+(tests/test_subjects_fp_order.py checks it against exact arithmetic rounded in that order, and
+`hypot` against ``math.hypot``). That independence was needed: numpy 2.4.6's wheel computes
+these small products as plain sums, so numpy no longer reproduces the model's numbers.
 """
 
 from __future__ import annotations

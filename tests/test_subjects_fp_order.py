@@ -1,6 +1,6 @@
-"""The subject kernels' small-vector arithmetic against exact arithmetic and against the numpy /
-CPython calls the subject model was first written with (bit for bit on this project's machines:
-OpenBLAS Haswell kernels, CPython 3.11)."""
+"""The subject kernels' small-vector arithmetic against exact arithmetic in the order the numpy /
+CPython calls the subject model was first written with computed it (OpenBLAS Haswell kernels,
+CPython 3.11; numpy 2.4.6's wheel sums plainly, so numpy itself is no longer the reference)."""
 
 from __future__ import annotations
 
@@ -40,25 +40,42 @@ def test_fma_rounds_once() -> None:
     assert any(float(p * q + r) != e for p, q, r, e in zip(a, b, c, exact, strict=True))
 
 
-def test_products_equal_numpy_bit_for_bit() -> None:
+def _chain(pairs: list[tuple[float, float]]) -> float:
+    """p0 q0, then fma(p_j, q_j, previous) for the later pairs: each step the exact value
+    rounded once (Fraction arithmetic; ``float`` of a Fraction rounds to nearest)."""
+    (p0, q0), *rest = pairs
+    acc = float(Fraction(p0) * Fraction(q0))
+    for p, q in rest:
+        acc = float(Fraction(p) * Fraction(q) + Fraction(acc))
+    return acc
+
+
+def test_products_follow_their_documented_order() -> None:
+    """Each product in the order its docstring gives, rounded as exact arithmetic rounds it.
+    That order is the one numpy's OpenBLAS (Haswell kernels) used when the subject model was
+    written in numpy; later numpy wheels (2.4.6: plain sums) differ, and the kernels keep it
+    (the model's numbers do not depend on the BLAS build)."""
     A, x, k = _vectors(1)
     out, M = np.empty(3), np.empty((3, 3))
-    for i in range(N):
-        assert dot3(A[i, 0], x[i]) == float(A[i, 0] @ x[i])
+    for i in range(300):
+        a, v, w = A[i].tolist(), x[i].tolist(), k[i].tolist()
+        assert dot3(A[i, 0], x[i]) == _chain([(a[0][0], v[0]), (a[0][1], v[1]), (a[0][2], v[2])])
         matvec3(A[i], x[i], out)
-        assert np.array_equal(out, A[i] @ x[i])
+        assert out.tolist() == [_chain([(r[1], v[1]), (r[0], v[0]), (r[2], v[2])]) for r in a]
         matTvec3(A[i], x[i], out)
-        assert np.array_equal(out, A[i].T @ x[i])
+        assert out.tolist() == [_chain([(a[0][j], v[0]), (a[1][j], v[1]), (a[2][j], v[2])]) for j in range(3)]
         scaled_gram3(A[i], k[i], M)
-        assert np.array_equal(M, (A[i] * k[i]) @ A[i].T)
+        scaled = [[float(Fraction(r[j]) * Fraction(w[j])) for j in range(3)] for r in a]
+        expected = [[_chain([(s[j], a[c][j]) for j in range(3)]) for c in range(3)] for s in scaled]
+        assert M.tolist() == expected
 
 
 def test_products_differ_from_the_plain_sums() -> None:
-    """The order matters: the plain left-to-right sums differ from numpy in many cases (so the
-    test above could fail)."""
+    """The order matters: the plain left-to-right sums without fused multiply-adds differ from
+    the kernels' products in many cases (so the test above could fail)."""
     A, x, _ = _vectors(2)
     plain = sum(
-        (A[i, 0, 0] * x[i, 0] + A[i, 0, 1] * x[i, 1]) + A[i, 0, 2] * x[i, 2] != A[i, 0] @ x[i]
+        (A[i, 0, 0] * x[i, 0] + A[i, 0, 1] * x[i, 1]) + A[i, 0, 2] * x[i, 2] != dot3(A[i, 0], x[i])
         for i in range(N)
     )
     assert plain > N // 10
