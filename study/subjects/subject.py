@@ -258,6 +258,7 @@ class Subject(WrenchSource):
             )
         self._table = table
         self.rng = rng
+        self._z = np.empty(3)  # the step's motor-noise draw (read by the kernel, not kept)
         self.repetition = repetition
         self.hand = hand
         self.sigma_schedule = sigma_schedule
@@ -396,7 +397,7 @@ class Subject(WrenchSource):
         if not self.started and not st[APPROACHING] and self.start_when is not None:
             self.started = bool(self.start_when(self._seen_position(x)))
         cmd = float(self.sigma_schedule(t_s)) if self.sigma_schedule is not None else 0.0
-        z = self.rng.standard_normal(3)
+        z = self.rng.standard_normal(out=self._z)  # the draws of standard_normal(3), no new array
         subject_step(
             self._par, st, self._ring, self._table.segments, self.plan.state, self.plan.pieces,
             self._reach_tab, self._reach_state, self._reach_pieces,

@@ -196,6 +196,7 @@ class WritingTask(TrialTask):
         self.completion_tol_m = completion_tol_m
         self.samples_s = self.path.sample_s(SAMPLE_SPACING_M)
         self.samples = np.array([self.path.point(s) for s in self.samples_s])
+        self._samples_xy = self.samples[:, :2]  # a view, taken once (not per step)
         self._progress_i = 0
         self._pen_down = False
         self._was_down = False
@@ -239,7 +240,7 @@ class WritingTask(TrialTask):
         if not self._pen_down:
             return False
         # progress: closest sample ahead of the last one (`advance_progress`)
-        self._progress_i = advance_progress(self.samples[:, :2], self._progress_i, x)
+        self._progress_i = advance_progress(self._samples_xy, self._progress_i, x)
         if down and self.traced(x):
             self.event(t_s, "complete")
             return True
