@@ -119,3 +119,33 @@ def test_distances_to_a_square_polyline() -> None:
     np.testing.assert_allclose(distances_to_polyline(pts, sq), expected, rtol=1e-9, atol=1e-15)
     # a degenerate segment (a repeated point) is its point
     np.testing.assert_allclose(distances_to_polyline(np.array([[3.0, 4.0]]), np.zeros((2, 2))), [5.0])
+
+
+def _nearest_segment_numpy(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Every point against every segment with numpy (the reference: no boxes, no skipping)."""
+    a, ab = poly[:-1], poly[1:] - poly[:-1]
+    denom = (ab**2).sum(axis=1)
+    out = []
+    for px, py in points:
+        t = ((px - a[:, 0]) * ab[:, 0] + (py - a[:, 1]) * ab[:, 1]) / np.where(denom > 0, denom, 1.0)
+        t = np.minimum(np.maximum(t, 0.0), 1.0)
+        dx, dy = a[:, 0] + t * ab[:, 0] - px, a[:, 1] + t * ab[:, 1] - py
+        out.append(math.sqrt((dx * dx + dy * dy).min()))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_distances_skip_only_boxes_that_cannot_hold_the_nearest_segment(seed: int) -> None:
+    """The bounding-box search returns, to the last bit, the minimum over every segment: a closed
+    wiggly figure of 701 samples with repeated points, and pen points on it, near it (a
+    pen's noise), far from it and on the far side of it from the previous point."""
+    rng = np.random.default_rng(seed)
+    s = np.linspace(0.0, 2.0 * math.pi, 701)
+    r = 0.08 + 0.01 * np.sin(5.0 * s) + rng.normal(0.0, 1e-4, s.size)
+    poly = np.column_stack([r * np.cos(s), 0.5 * r * np.sin(s)])
+    poly[[100, 101, 400]] = poly[[99, 100, 399]]  # zero-length segments
+    on = poly[rng.integers(0, len(poly), 300)]
+    pts = np.concatenate([on + rng.normal(0.0, 2e-3, on.shape), on, rng.normal(0.0, 0.3, (200, 2)), -on[:50]])
+    got = distances_to_polyline(pts, poly)
+    assert got.tobytes() == _nearest_segment_numpy(pts, poly).tobytes()
+    assert got.min() == 0.0 and got.max() > 0.3

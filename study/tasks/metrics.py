@@ -157,22 +157,77 @@ def distances_to_polyline(points: FloatArray, poly: FloatArray) -> FloatArray:
     return _distances(np.ascontiguousarray(points, dtype=float), np.ascontiguousarray(poly, dtype=float))
 
 
+BLOCK_SEGMENTS = 16
+"""Segments per bounding box of `_distances` (a box farther than the nearest segment found so
+far is skipped whole)."""
+
+
+@njit(cache=True)
+def _segment_d2(px: float, py: float, poly: FloatArray, j: int) -> float:
+    """Squared distance of (px, py) to segment j of ``poly`` (a segment of zero length is its point)."""
+    ax, ay = poly[j, 0], poly[j, 1]
+    abx, aby = poly[j + 1, 0] - ax, poly[j + 1, 1] - ay
+    denom = abx * abx + aby * aby
+    t = ((px - ax) * abx + (py - ay) * aby) / (denom if denom > 0 else 1.0)
+    t = min(max(t, 0.0), 1.0)
+    dx, dy = ax + t * abx - px, ay + t * aby - py
+    return dx * dx + dy * dy
+
+
+@njit(cache=True)
+def _block_boxes(poly: FloatArray) -> FloatArray:
+    """(x_min, x_max, y_min, y_max) of the points of each block of `BLOCK_SEGMENTS` segments."""
+    m = poly.shape[0] - 1
+    nb = (m + BLOCK_SEGMENTS - 1) // BLOCK_SEGMENTS
+    box = np.empty((nb, 4))
+    for b in range(nb):
+        lo, hi = b * BLOCK_SEGMENTS, min((b + 1) * BLOCK_SEGMENTS, m)
+        box[b, 0] = box[b, 1] = poly[lo, 0]
+        box[b, 2] = box[b, 3] = poly[lo, 1]
+        for j in range(lo + 1, hi + 1):
+            box[b, 0] = min(box[b, 0], poly[j, 0])
+            box[b, 1] = max(box[b, 1], poly[j, 0])
+            box[b, 2] = min(box[b, 2], poly[j, 1])
+            box[b, 3] = max(box[b, 3], poly[j, 1])
+    return box
+
+
+BOX_MARGIN_M = 1e-9
+"""A box is skipped only when it is this much farther than the nearest segment found: the
+rounding of a segment's computed point (~1e-16 m) cannot bring a skipped segment nearer."""
+
+
 @njit(cache=True)
 def _distances(points: FloatArray, poly: FloatArray) -> FloatArray:
+    """The nearest segment's distance for each point: the minimum of `_segment_d2` over every
+    segment (the same numbers as the plain double loop), with the blocks whose bounding box is
+    farther than the best so far (plus `BOX_MARGIN_M`) skipped, starting from the previous
+    point's nearest block."""
     out = np.empty(points.shape[0])
+    m = poly.shape[0] - 1
+    if m < 1:
+        out[:] = math.inf
+        return out
+    box = _block_boxes(poly)
+    nb = box.shape[0]
+    start = 0
     for k in range(points.shape[0]):
         px, py = points[k, 0], points[k, 1]
         best = math.inf
-        for j in range(poly.shape[0] - 1):
-            ax, ay = poly[j, 0], poly[j, 1]
-            abx, aby = poly[j + 1, 0] - ax, poly[j + 1, 1] - ay
-            denom = abx * abx + aby * aby
-            t = ((px - ax) * abx + (py - ay) * aby) / (denom if denom > 0 else 1.0)
-            t = min(max(t, 0.0), 1.0)
-            dx, dy = ax + t * abx - px, ay + t * aby - py
-            d = dx * dx + dy * dy
-            if d < best:
-                best = d
+        best_block = start
+        for i in range(nb):
+            b = (start + i) % nb
+            gx = max(box[b, 0] - px, 0.0, px - box[b, 1])
+            gy = max(box[b, 2] - py, 0.0, py - box[b, 3])
+            gap = math.sqrt(gx * gx + gy * gy) - BOX_MARGIN_M
+            if gap > 0.0 and gap * gap > best:
+                continue
+            for j in range(b * BLOCK_SEGMENTS, min((b + 1) * BLOCK_SEGMENTS, m)):
+                d = _segment_d2(px, py, poly, j)
+                if d < best:
+                    best = d
+                    best_block = b
+        start = best_block
         out[k] = math.sqrt(best)
     return out
 
