@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -102,3 +104,45 @@ def test_rejects_wrong_command_shape() -> None:
     plant = _plant(False)
     with pytest.raises(ValueError, match="6 joint angles"):
         plant.step(np.zeros(5), np.zeros(3))
+
+
+def _period_state(p: PositionPlant) -> np.ndarray:
+    d = p.mj_data
+    return np.concatenate([d.qpos, d.qvel, p.theta, p.dtheta, p.tau_joint, p._integral, p._ref])
+
+
+@pytest.mark.parametrize("elastic", [True, False])
+@pytest.mark.parametrize("limits", [True, False])
+def test_native_period_equals_the_numpy_loop_bit_for_bit(elastic: bool, limits: bool) -> None:
+    """The control period in one kernel (`_position_period`, MuJoCo's C ``mj_step``) leaves the
+    state of the numpy loop (`ArmPlant._advance` with `_actuate`) to the last bit: elastic and
+    rigid joints, with and without the torque limits (references far enough to saturate them),
+    a velocity feed-forward, and a reset in between."""
+    from study.robots import mj_native
+
+    if not mj_native.AVAILABLE:
+        pytest.skip("MuJoCo's C mj_step is not reachable from numba with these bindings")
+    loop = PositionLoopParams(velocity_feedforward=0.5)
+    native, numpy_loop = _plant(elastic, loop), _plant(elastic, loop)
+    for p in (native, numpy_loop):
+        p.hw = dataclasses.replace(p.hw, torque_limits=limits)
+    numpy_loop.native_step = False
+    assert native.native_step
+    rng = np.random.default_rng(4)
+    q0 = native.q
+    saturated = 0
+    for k in range(400):
+        step = 0.3 if 150 <= k < 170 else 0.0
+        ref = q0 + 0.05 * np.sin(0.02 * k) + step + rng.normal(0.0, 1e-4, q0.shape)
+        force = rng.normal(0.0, 5.0, 3)
+        native.step(ref, force)
+        numpy_loop.step(ref, force)
+        saturated += int(np.any(np.abs(native.tau_joint) >= native.tau_max * 0.999))
+        if k == 300:
+            native.reset(q0)
+            numpy_loop.reset(q0)
+        a, b = (_period_state(p) for p in (native, numpy_loop))
+        assert a.tobytes() == b.tobytes(), f"period {k}"
+    assert native.time_s == numpy_loop.time_s > 0.19
+    if limits:
+        assert saturated > 0  # the clipping and the conditional integration ran

@@ -32,8 +32,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 import pinocchio as pin
+from numba import njit
 from numpy.typing import NDArray
 
+from study.robots import mj_native
 from study.robots.description import RobotDescription, to_pinocchio
 from study.robots.hardware import HardwareEffects
 from study.robots.plant import ArmPlant, CommandKind
@@ -112,6 +114,11 @@ class PositionPlant(ArmPlant):
         self._ev = np.zeros(n)
         self._tau = np.zeros(n)
         self._M = np.zeros((self.mj_model.nv, self.mj_model.nv))
+        self.native_step = mj_native.AVAILABLE
+        """Run a control period's sub-steps (joint loop, transmission, MuJoCo) in one kernel
+        (`_position_period`, calling MuJoCo's C ``mj_step``); False: the numpy loop of
+        `ArmPlant._advance` and `_actuate` (the same numbers, bit for bit)."""
+        self._mj_addresses = np.array([self.mj_model._address, self.mj_data._address], dtype=np.int64)
 
     # ------------------------------------------------------------ hooks
     def _initial_command(self, q0: FloatArray, gravity: FloatArray) -> FloatArray:
@@ -168,6 +175,32 @@ class PositionPlant(ArmPlant):
             g / self.K if (self.hw.elastic_joints and self.loop.deflection_compensation) else 0.0
         )
 
+    def _advance(self, applied: FloatArray) -> None:
+        """`ArmPlant._advance` with `_actuate`, in one compiled call per control period when
+        `native_step` (the numpy arithmetic element by element, in its order)."""
+        if not self.native_step:
+            super()._advance(applied)
+            return
+        new_reference = applied is not self._last_command
+        self._last_command = applied
+        elastic = self.hw.elastic_joints
+        theta = np.array(self.theta, dtype=float)  # fresh arrays per period, as the numpy loop leaves
+        dtheta = np.array(self.dtheta, dtype=float)
+        tau_joint = np.empty(self.n)
+        deflection = np.broadcast_to(np.asarray(self._deflection, dtype=float), (self.n,))
+        gains = np.array(
+            [self.Ki, self.loop.velocity_feedforward / self.h, self.h, float(self.substeps)], dtype=float
+        )
+        _position_period(
+            self._mj_addresses, applied, np.ascontiguousarray(deflection), new_reference, elastic,
+            self.hw.torque_limits, gains, self.Kp, self.Kv, self._tau_ff, self.tau_max, self.K, self.D,
+            self.B, self._ref, self._dref, self._vff, self._integral, theta, dtheta, tau_joint,
+            self._qpos, self._qvel, self._qfrc, self.qadr, self.vadr,
+        )  # fmt: skip
+        if elastic:
+            self.theta, self.dtheta = theta, dtheta
+        self.tau_joint = tau_joint
+
     def _actuate(self, command: FloatArray) -> FloatArray:
         """Motor torque of the cascaded P / PI joint loop for this sub-step [N m]."""
         if command is not self._last_command:
@@ -203,3 +236,54 @@ class PositionPlant(ArmPlant):
 
     _last_command: FloatArray | None = None
     _deflection: FloatArray | float = 0.0
+
+
+@njit(cache=True)
+def _position_period(
+    mj: NDArray[np.int64], command: FloatArray, deflection: FloatArray, new_reference: bool,
+    elastic: bool, limits: bool, gains: FloatArray, Kp: FloatArray, Kv: FloatArray,
+    tau_ff: FloatArray, tau_max: FloatArray, K: FloatArray, D: FloatArray, B: FloatArray,
+    ref: FloatArray, dref: FloatArray, vff: FloatArray, integral: FloatArray, theta: FloatArray,
+    dtheta: FloatArray, tau_joint: FloatArray, qpos: FloatArray, qvel: FloatArray, qfrc: FloatArray,
+    qadr: NDArray[np.int64], vadr: NDArray[np.int64],
+) -> None:  # fmt: skip
+    """One control period of `PositionPlant`: per sub-step the joint loop of `_actuate` (the
+    reference ramp on a new command, the P / PI cascade, conditional integration and clipping),
+    the elastic transmission of `ArmPlant._advance` (or the rigid joint torque), the torque into
+    MuJoCo's qfrc_applied and MuJoCo's ``mj_step`` on the model and data at ``mj``. Every
+    operation is the numpy code's, element by element in the same order. ``gains``: (K_i,
+    k_ff / h, h, substeps); state arrays updated in place."""
+    n = command.shape[0]
+    Ki, kff_h, h, substeps = gains[0], gains[1], gains[2], int(gains[3])
+    for step in range(substeps):
+        if new_reference and step == 0:
+            for i in range(n):
+                dref[i] = ((command[i] + deflection[i]) - ref[i]) / gains[3]
+                vff[i] = dref[i] * kff_h
+        for i in range(n):
+            q, dq = qpos[qadr[i]], qvel[vadr[i]]
+            if elastic:
+                tau_joint[i] = K[i] * (theta[i] - q) + D[i] * (dtheta[i] - dq)
+                pos, vel = theta[i], dtheta[i]
+            else:
+                pos, vel = q, dq
+            ref[i] += dref[i]
+            ev = (((ref[i] - pos) * Kp[i]) + vff[i]) - vel
+            tau = (((integral[i] * Ki) + ev) * Kv[i]) + tau_ff[i]
+            if limits:
+                if abs(tau) < tau_max[i]:
+                    integral[i] += h * ev
+                if tau < -tau_max[i]:
+                    tau = -tau_max[i]
+                elif tau > tau_max[i]:
+                    tau = tau_max[i]
+            else:
+                integral[i] += h * ev
+            if elastic:
+                ddtheta = (tau - tau_joint[i]) / B[i]
+                dtheta[i] = dtheta[i] + h * ddtheta
+                theta[i] = theta[i] + h * dtheta[i]
+            else:
+                tau_joint[i] = tau
+            qfrc[vadr[i]] = tau_joint[i]
+        mj_native.mj_step(mj[0], mj[1])
