@@ -119,6 +119,10 @@ class PositionPlant(ArmPlant):
         (`_position_period`, calling MuJoCo's C ``mj_step``); False: the numpy loop of
         `ArmPlant._advance` and `_actuate` (the same numbers, bit for bit)."""
         self._mj_addresses = np.array([self.mj_model._address, self.mj_data._address], dtype=np.int64)
+        self._gains = np.array(
+            [self.Ki, self.loop.velocity_feedforward / self.h, self.h, float(self.substeps)], dtype=float
+        )  # (K_i, k_ff / h, h, substeps) of `_position_period`
+        self._no_deflection = np.zeros(n)
 
     # ------------------------------------------------------------ hooks
     def _initial_command(self, q0: FloatArray, gravity: FloatArray) -> FloatArray:
@@ -187,13 +191,12 @@ class PositionPlant(ArmPlant):
         theta = np.array(self.theta, dtype=float)  # fresh arrays per period, as the numpy loop leaves
         dtheta = np.array(self.dtheta, dtype=float)
         tau_joint = np.empty(self.n)
-        deflection = np.broadcast_to(np.asarray(self._deflection, dtype=float), (self.n,))
-        gains = np.array(
-            [self.Ki, self.loop.velocity_feedforward / self.h, self.h, float(self.substeps)], dtype=float
-        )
+        deflection = self._deflection
+        if not isinstance(deflection, np.ndarray):  # 0.0: no compensation (adds as +0.0)
+            deflection = self._no_deflection
         _position_period(
-            self._mj_addresses, applied, np.ascontiguousarray(deflection), new_reference, elastic,
-            self.hw.torque_limits, gains, self.Kp, self.Kv, self._tau_ff, self.tau_max, self.K, self.D,
+            self._mj_addresses, applied, deflection, new_reference, elastic,
+            self.hw.torque_limits, self._gains, self.Kp, self.Kv, self._tau_ff, self.tau_max, self.K, self.D,
             self.B, self._ref, self._dref, self._vff, self._integral, theta, dtheta, tau_joint,
             self._qpos, self._qvel, self._qfrc, self.qadr, self.vadr,
         )  # fmt: skip
