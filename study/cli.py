@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import atexit
 import functools
+import gc
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Literal
@@ -97,6 +99,23 @@ app = typer.Typer(
 )
 
 
+def _freeze_at_exit() -> None:
+    """Spare this process the interpreter's final garbage collections (issue 13: startup).
+
+    At exit CPython runs full collections over every object still tracked: after a trial, the
+    ~200 000 objects numba, pandas, MuJoCo and typer leave behind, 0.6-0.9 s of CPU for a 1 s
+    trial's `study run`. `gc.freeze` at exit moves them to the permanent generation, which no
+    collection walks. Everything else about the exit is unchanged: the atexit handlers run
+    (this one first), the modules are cleared (objects outside reference cycles are freed as
+    usual), stdout and stderr are flushed. Only objects held in reference cycles are left to
+    the operating system without their finalizers; every file a command writes is closed
+    before it returns (the runner writes each file whole and closes each trial's log itself).
+    Registered once per process however many commands run in it.
+    """
+    atexit.unregister(gc.freeze)
+    atexit.register(gc.freeze)
+
+
 def _fail(message: str, code: int = 2) -> None:
     typer.echo(f"error: {message}", err=True)
     raise typer.Exit(code)
@@ -131,6 +150,7 @@ def run(
     partial file is left, a study's go back to pending), the workers stop, and a study resumes
     with `study run STUDY` (also after kill -9). A full disk stops it with one line (exit 2).
     """
+    _freeze_at_exit()
     if protocol.is_dir():
         _run_study(protocol, jobs, executor, scheduler)
         return
@@ -250,6 +270,7 @@ def demo(
     jobs: Annotated[int, typer.Option("--jobs", min=1, help="Parallel worker processes")] = 2,
 ) -> None:
     """Main job on the defaults: a small writing study (3 subjects x var, hconst, lconst)."""
+    _freeze_at_exit()
     import shutil
 
     import pandas as pd

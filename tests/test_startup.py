@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -66,3 +67,31 @@ def test_an_unknown_command_is_refused(name: str) -> None:
     result = CliRunner().invoke(app, [name])
     assert result.exit_code == 2
     assert "No such command" in result.output
+
+
+def test_study_run_freezes_the_heap_at_exit(tmp_path: Path) -> None:
+    """`study run` spares the final garbage collections (`study.cli._freeze_at_exit`): an atexit
+    handler registered before the command runs after its own, and sees the objects frozen; its
+    output is still printed in full (the error of a missing protocol file)."""
+    probe = (
+        "import atexit, gc, sys\n"
+        "atexit.register(lambda: print('frozen', gc.get_freeze_count() > 0))\n"
+        "from study.cli import app\n"
+        "sys.argv[0] = 'study'\n"
+        f"app(['run', {str(tmp_path / 'none.toml')!r}, '--out', {str(tmp_path / 'out')!r}])\n"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert out.returncode == 2, out.stderr
+    assert "none.toml" in out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "frozen True"
+
+
+def test_the_freeze_probe_sees_an_unfrozen_exit() -> None:
+    """The check above can fail: a command that does not freeze leaves the count at 0."""
+    probe = (
+        "import atexit, gc\n"
+        "atexit.register(lambda: print('frozen', gc.get_freeze_count() > 0))\n"
+        "import study.cli\n"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "frozen False"
