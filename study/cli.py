@@ -5,6 +5,7 @@ from __future__ import annotations
 import atexit
 import functools
 import gc
+import os
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Literal
@@ -21,6 +22,11 @@ if TYPE_CHECKING:  # the heavy modules are imported by the commands that use the
     from study.studies.latin import Balance
 
 _SETTINGS: dict[str, Any] = {"rich_markup_mode": None, "add_completion": False}
+
+# No command renders with MuJoCo's OpenGL: without an OpenGL backend, `import mujoco` skips glfw,
+# whose import runs a second Python to read the GLFW library's version (~0.1 s of every command
+# that simulates; issue 13). A MUJOCO_GL the user sets is kept.
+os.environ.setdefault("MUJOCO_GL", "disable")
 
 
 @functools.cache

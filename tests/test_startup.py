@@ -4,6 +4,7 @@ them. Each check runs in a fresh interpreter and reads its sys.modules."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -13,10 +14,12 @@ import pytest
 HEAVY = ("control", "matplotlib", "scipy.signal", "scipy.optimize", "pandas", "rerun")
 
 
-def _loaded_after(code: str) -> set[str]:
-    """The HEAVY modules in sys.modules after running ``code`` in a new interpreter."""
-    probe = f"import json, sys\n{code}\nprint(json.dumps([m for m in {list(HEAVY)!r} if m in sys.modules]))"
-    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+def _loaded_after(code: str, modules: tuple[str, ...] = HEAVY) -> set[str]:
+    """The ``modules`` in sys.modules after running ``code`` in a new interpreter (whose
+    environment has no MUJOCO_GL)."""
+    probe = f"import json, sys\n{code}\nprint(json.dumps([m for m in {list(modules)!r} if m in sys.modules]))"
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True, env=env)
     return set(json.loads(out.stdout.strip().splitlines()[-1]))
 
 
@@ -37,6 +40,16 @@ def test_a_trial_runs_without_python_control_scipy_signal_matplotlib_or_rerun() 
         "from study.tasks import registry\nregistry.all_kinds()\n"
     )
     assert loaded <= {"pandas"}
+
+
+def test_the_cli_imports_mujoco_without_its_opengl_backend() -> None:
+    """`study` sets MUJOCO_GL=disable (unless set): MuJoCo then skips glfw and its version probe."""
+    assert _loaded_after("import study.cli, mujoco", ("glfw", "mujoco")) == {"mujoco"}
+
+
+def test_mujoco_alone_imports_glfw() -> None:
+    """The check above can fail: without MUJOCO_GL, importing MuJoCo imports glfw."""
+    assert _loaded_after("import mujoco", ("glfw", "mujoco")) == {"glfw", "mujoco"}
 
 
 def test_help_lists_every_command_and_loads_each_on_use() -> None:
