@@ -105,21 +105,35 @@ app = typer.Typer(
 )
 
 
-def _freeze_at_exit() -> None:
-    """Spare this process the interpreter's final garbage collections (issue 13: startup).
+def _load_run_libraries() -> None:
+    """Import a run's libraries (numpy, numba, MuJoCo, Pinocchio, pandas: `study.runner`) with
+    the cyclic garbage collector paused, then move every object they created to the permanent
+    generation (`gc.freeze`), and freeze the heap again at exit (issue 13: startup).
 
-    At exit CPython runs full collections over every object still tracked: after a trial, the
-    ~200 000 objects numba, pandas, MuJoCo and typer leave behind, 0.6-0.9 s of CPU for a 1 s
-    trial's `study run`. `gc.freeze` at exit moves them to the permanent generation, which no
-    collection walks. Everything else about the exit is unchanged: the atexit handlers run
-    (this one first), the modules are cleared (objects outside reference cycles are freed as
-    usual), stdout and stderr are flushed. Only objects held in reference cycles are left to
-    the operating system without their finalizers; every file a command writes is closed
-    before it returns (the runner writes each file whole and closes each trial's log itself).
-    Registered once per process however many commands run in it.
+    The ~200 000 objects those imports create live as long as the process, yet each full
+    collection walks them all: ~0.3 s of CPU of a 1 s trial's `study run` went to collections
+    during the imports and numba's first dispatch, and 0.6-0.9 s to the interpreter's final
+    collections at exit. The collector still runs on everything the trials create. What the
+    pause costs: the cyclic garbage of the imports is not reclaimed (the peak RSS of a 1 s
+    trial's run is the same, 350 MB). What the freeze at exit changes: objects in reference
+    cycles are left to the operating system without their finalizers; the atexit handlers
+    still run (this one first), the modules are cleared, stdout and stderr are flushed, and
+    every file a command writes is closed before it returns (the runner writes each file whole
+    and closes each trial's log itself). Idempotent: a second call in one process changes
+    nothing.
     """
     atexit.unregister(gc.freeze)
     atexit.register(gc.freeze)
+    if "study.runner" in sys.modules:
+        return
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        import study.runner  # noqa: F401
+    finally:
+        gc.freeze()
+        if enabled:
+            gc.enable()
 
 
 def _fail(message: str, code: int = 2) -> None:
@@ -156,7 +170,7 @@ def run(
     partial file is left, a study's go back to pending), the workers stop, and a study resumes
     with `study run STUDY` (also after kill -9). A full disk stops it with one line (exit 2).
     """
-    _freeze_at_exit()
+    _load_run_libraries()
     if protocol.is_dir():
         _run_study(protocol, jobs, executor, scheduler)
         return
@@ -276,7 +290,7 @@ def demo(
     jobs: Annotated[int, typer.Option("--jobs", min=1, help="Parallel worker processes")] = 2,
 ) -> None:
     """Main job on the defaults: a small writing study (3 subjects x var, hconst, lconst)."""
-    _freeze_at_exit()
+    _load_run_libraries()
     import shutil
 
     import pandas as pd

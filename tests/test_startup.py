@@ -83,7 +83,7 @@ def test_an_unknown_command_is_refused(name: str) -> None:
 
 
 def test_study_run_freezes_the_heap_at_exit(tmp_path: Path) -> None:
-    """`study run` spares the final garbage collections (`study.cli._freeze_at_exit`): an atexit
+    """`study run` spares the final garbage collections (`study.cli._load_run_libraries`): an atexit
     handler registered before the command runs after its own, and sees the objects frozen; its
     output is still printed in full (the error of a missing protocol file)."""
     probe = (
@@ -108,3 +108,32 @@ def test_the_freeze_probe_sees_an_unfrozen_exit() -> None:
     )
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "frozen False"
+
+
+def _collections_while(code: str) -> dict[str, object]:
+    """The garbage collections that ran during ``code`` (in a new interpreter that has imported
+    study.cli), then whether the collector is on and how many objects are frozen."""
+    probe = (
+        "import gc, json, sys\n"
+        "import study.cli\n"
+        "seen = []\n"
+        "gc.callbacks.append(lambda phase, info: phase == 'start' and seen.append(info['generation']))\n"
+        f"{code}\n"
+        "gc.callbacks.clear()\n"
+        "print(json.dumps({'collections': len(seen), 'enabled': gc.isenabled(), "
+        "'frozen': gc.get_freeze_count(), 'runner': 'study.runner' in sys.modules}))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    return dict(json.loads(out.stdout.strip().splitlines()[-1]))
+
+
+def test_the_run_libraries_load_without_collections_and_stay_frozen() -> None:
+    got = _collections_while("study.cli._load_run_libraries()")
+    assert got["collections"] == 0 and got["enabled"] and got["runner"], got
+    assert isinstance(got["frozen"], int) and got["frozen"] > 50_000, got
+
+
+def test_the_collection_probe_sees_the_collections_of_a_plain_import() -> None:
+    """The check above can fail: importing the runner with the collector on runs collections."""
+    got = _collections_while("import study.runner")
+    assert isinstance(got["collections"], int) and got["collections"] > 0 and got["frozen"] == 0, got
