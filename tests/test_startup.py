@@ -36,7 +36,7 @@ def test_a_trial_runs_without_python_control_scipy_signal_matplotlib_or_rerun() 
     """What `study run` of one trial imports: pandas for results.csv, none of the others."""
     loaded = _loaded_after(
         "import study.cli, study.runner\nfrom study.control.safety import HighPass\nHighPass(2.0, 1e-3)\n"
-        # the run's design check imports every task module (study.stability.check.design_tasks)
+        # every task module, as `study.stability.check.design_tasks` imports them
         "from study.tasks import registry\nregistry.all_kinds()\n"
     )
     assert loaded <= {"pandas"}
@@ -50,6 +50,33 @@ def test_the_cli_imports_mujoco_without_its_opengl_backend() -> None:
 def test_mujoco_alone_imports_glfw() -> None:
     """The check above can fail: without MUJOCO_GL, importing MuJoCo imports glfw."""
     assert _loaded_after("import mujoco", ("glfw", "mujoco")) == {"glfw", "mujoco"}
+
+
+PROTOCOLS = Path(__file__).resolve().parent.parent / "protocols"
+TASK_MODULES = (
+    "study.tasks.force_step", "study.tasks.writing", "study.tasks.guidance", "study.tasks.identification",
+)  # fmt: skip
+
+
+@pytest.mark.parametrize(("protocol", "task"), [("force-step", "force_step"), ("writing-task", "writing")])
+def test_the_design_check_of_a_run_imports_its_task_only(protocol: str, task: str) -> None:
+    """`study.runner.design_guard` on a protocol outside the stability design imports the task
+    module of the protocol, not every one (`study.stability.check.applies`)."""
+    code = (
+        "from study.protocols import load_protocol\nfrom study.runner import design_guard\n"
+        f"design_guard(load_protocol({str(PROTOCOLS / protocol)!r} + '.toml'), None)\n"
+    )
+    assert _loaded_after(code, TASK_MODULES) == {f"study.tasks.{task}"}
+
+
+def test_the_task_probe_sees_every_task_module() -> None:
+    """The check above can fail: the message of a protocol outside the design imports them all."""
+    code = (
+        "from study.protocols import load_protocol\nfrom study.stability.check import check_applicable\n"
+        f"try:\n    check_applicable(load_protocol({str(PROTOCOLS / 'force-step.toml')!r}))\n"
+        "except ValueError:\n    pass\n"
+    )
+    assert _loaded_after(code, TASK_MODULES) == set(TASK_MODULES)
 
 
 def test_help_lists_every_command_and_loads_each_on_use() -> None:

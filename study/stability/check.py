@@ -153,12 +153,11 @@ def _nan_to_none(value: Any) -> Any:
 
 
 def applies(protocol: Protocol) -> bool:
-    """Whether the design covers ``protocol`` (robot, task and every condition's controller)."""
-    try:
-        check_applicable(protocol)
-    except DesignNotApplicableError:
-        return False
-    return True
+    """Whether the design covers ``protocol`` (robot, task and every condition's controller).
+
+    Asks `_first_gap` only: `check_applicable`'s message names every design task, which imports
+    every task module (~50 ms of each `study run`, issue 13)."""
+    return _first_gap(protocol) is None
 
 
 def uses_design(protocol: Protocol) -> bool:
