@@ -483,21 +483,25 @@ def _sha256(path: Path) -> str:
 
 
 def _git_revision(root: Path | None = None) -> str:
-    """The checkout's commit (of the package by default), marked when tracked files differ from it."""
+    """The checkout's commit (of the package by default), marked when tracked files differ from it.
+
+    One ``git status --porcelain=v2 --branch`` answers both (its ``# branch.oid`` line is the
+    commit ``git rev-parse HEAD`` prints, its other lines the changed tracked files): one process
+    instead of two (issue 13)."""
     root = root or Path(__file__).resolve().parent.parent
     try:
         out = subprocess.run(
-            ["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5
-        )
-        dirty = subprocess.run(
-            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            ["git", "-C", str(root), "status", "--porcelain=v2", "--branch", "--untracked-files=no"],
             capture_output=True, text=True, timeout=5,
         )  # fmt: skip
     except (OSError, subprocess.SubprocessError):
         return "unknown"
-    if out.returncode != 0:
+    lines = out.stdout.splitlines()
+    oid = next((line.split()[2] for line in lines if line.startswith("# branch.oid ")), "(initial)")
+    if out.returncode != 0 or oid == "(initial)":
         return "unknown"
-    return out.stdout.strip() + (" (with uncommitted changes)" if dirty.stdout.strip() else "")
+    dirty = any(not line.startswith("#") for line in lines)
+    return oid + (" (with uncommitted changes)" if dirty else "")
 
 
 DESIGN_CSV = "design.csv"

@@ -104,6 +104,22 @@ def test_the_manifest_revision_says_when_the_checkout_differs_from_its_commit(tm
     assert _git_revision(tmp_path) == head.strip()
     (tmp_path / "a.txt").write_text("two\n")
     assert _git_revision(tmp_path) == head.strip() + " (with uncommitted changes)"
+    git("add", "a.txt")  # staged, not committed: still not the commit
+    assert _git_revision(tmp_path) == head.strip() + " (with uncommitted changes)"
+    (tmp_path / "b.txt").write_text("untracked\n")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "two")
+    head = subprocess.run(rev, capture_output=True, text=True).stdout
+    assert _git_revision(tmp_path) == head.strip()  # an untracked file is not a change
+
+
+def test_the_manifest_revision_is_unknown_without_a_commit(tmp_path: Path) -> None:
+    import subprocess
+
+    from study.runner import _git_revision
+
+    assert _git_revision(tmp_path / "none") == "unknown"  # no such folder
+    subprocess.run(["git", "-C", str(tmp_path), "init", "-q"], check=True)
+    assert _git_revision(tmp_path) == "unknown"  # a repository without a commit
 
 
 def test_a_relative_cohort_is_found_the_same_way_from_any_working_directory(
