@@ -106,9 +106,11 @@ app = typer.Typer(
 
 
 def _load_run_libraries() -> None:
-    """Import a run's libraries (numpy, numba, MuJoCo, Pinocchio, pandas: `study.runner`) with
-    the cyclic garbage collector paused, then move every object they created to the permanent
-    generation (`gc.freeze`), and freeze the heap again at exit (issue 13: startup).
+    """Import a run's libraries (numpy, numba, MuJoCo, Pinocchio, pandas: `study.runner`) and
+    numba's CPU target registries (which the first kernel call would load: numba.np.*, and
+    scipy.linalg through numba's BLAS check) with the cyclic garbage collector paused, then move
+    every object they created to the permanent generation (`gc.freeze`), and freeze the heap
+    again at exit (issue 13: startup).
 
     The ~200 000 objects those imports create live as long as the process, yet each full
     collection walks them all: ~0.3 s of CPU of a 1 s trial's `study run` went to collections
@@ -129,7 +131,11 @@ def _load_run_libraries() -> None:
     enabled = gc.isenabled()
     gc.disable()
     try:
+        from numba.core.registry import cpu_target
+
         import study.runner  # noqa: F401
+
+        cpu_target.target_context.refresh()  # what a dispatcher's first compile (or cache load) runs
     finally:
         gc.freeze()
         if enabled:

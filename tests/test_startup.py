@@ -155,7 +155,8 @@ def _collections_while(code: str) -> dict[str, object]:
 
 
 def test_the_run_libraries_load_without_collections_and_stay_frozen() -> None:
-    got = _collections_while("study.cli._load_run_libraries()")
+    """numba's registries too (what the first kernel call would load: numba.np.arraymath)."""
+    got = _collections_while("study.cli._load_run_libraries()\nassert 'numba.np.arraymath' in sys.modules")
     assert got["collections"] == 0 and got["enabled"] and got["runner"], got
     assert isinstance(got["frozen"], int) and got["frozen"] > 50_000, got
 
