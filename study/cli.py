@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import atexit
 import functools
+import gc
+import os
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Literal
@@ -19,6 +22,11 @@ if TYPE_CHECKING:  # the heavy modules are imported by the commands that use the
     from study.studies.latin import Balance
 
 _SETTINGS: dict[str, Any] = {"rich_markup_mode": None, "add_completion": False}
+
+# No command renders with MuJoCo's OpenGL: without an OpenGL backend, `import mujoco` skips glfw,
+# whose import runs a second Python to read the GLFW library's version (~0.1 s of every command
+# that simulates; issue 13). A MUJOCO_GL the user sets is kept.
+os.environ.setdefault("MUJOCO_GL", "disable")
 
 
 @functools.cache
@@ -97,6 +105,43 @@ app = typer.Typer(
 )
 
 
+def _load_run_libraries() -> None:
+    """Import a run's libraries (numpy, numba, MuJoCo, Pinocchio, pandas: `study.runner`) and
+    numba's CPU target registries (which the first kernel call would load: numba.np.*, and
+    scipy.linalg through numba's BLAS check) with the cyclic garbage collector paused, then move
+    every object they created to the permanent generation (`gc.freeze`), and freeze the heap
+    again at exit (issue 13: startup).
+
+    The ~200 000 objects those imports create live as long as the process, yet each full
+    collection walks them all: ~0.3 s of CPU of a 1 s trial's `study run` went to collections
+    during the imports and numba's first dispatch, and 0.6-0.9 s to the interpreter's final
+    collections at exit. The collector still runs on everything the trials create. What the
+    pause costs: the cyclic garbage of the imports is not reclaimed (the peak RSS of a 1 s
+    trial's run is the same, 350 MB). What the freeze at exit changes: objects in reference
+    cycles are left to the operating system without their finalizers; the atexit handlers
+    still run (this one first), the modules are cleared, stdout and stderr are flushed, and
+    every file a command writes is closed before it returns (the runner writes each file whole
+    and closes each trial's log itself). Idempotent: a second call in one process changes
+    nothing.
+    """
+    atexit.unregister(gc.freeze)
+    atexit.register(gc.freeze)
+    if "study.runner" in sys.modules:
+        return
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        from numba.core.registry import cpu_target
+
+        import study.runner  # noqa: F401
+
+        cpu_target.target_context.refresh()  # what a dispatcher's first compile (or cache load) runs
+    finally:
+        gc.freeze()
+        if enabled:
+            gc.enable()
+
+
 def _fail(message: str, code: int = 2) -> None:
     typer.echo(f"error: {message}", err=True)
     raise typer.Exit(code)
@@ -131,6 +176,7 @@ def run(
     partial file is left, a study's go back to pending), the workers stop, and a study resumes
     with `study run STUDY` (also after kill -9). A full disk stops it with one line (exit 2).
     """
+    _load_run_libraries()
     if protocol.is_dir():
         _run_study(protocol, jobs, executor, scheduler)
         return
@@ -250,6 +296,7 @@ def demo(
     jobs: Annotated[int, typer.Option("--jobs", min=1, help="Parallel worker processes")] = 2,
 ) -> None:
     """Main job on the defaults: a small writing study (3 subjects x var, hconst, lconst)."""
+    _load_run_libraries()
     import shutil
 
     import pandas as pd
