@@ -20,6 +20,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from study.fp_order import matmul_into, symmetrize
+
 FloatArray = NDArray[np.float64]
 
 
@@ -114,8 +116,11 @@ def dci_gradient_from_directions(
 def dci_weight_matrix(L: FloatArray, mu: float) -> tuple[float, FloatArray]:
     """omega and P = Lambda G Lambda (G = d omega / d Lambda), the matrix that contracts dA/dq."""
     omega, G = dci_weight_gradient(L, mu)
-    P = L @ G @ L
-    return omega, 0.5 * (P + P.T)
+    LG, P = np.empty((3, 3)), np.empty((3, 3))
+    matmul_into(L, G, LG)  # (L G) L in BLAS's order (study.fp_order), without its calls
+    matmul_into(LG, L, P)
+    symmetrize(P)
+    return omega, P
 
 
 @njit(cache=True)
@@ -126,7 +131,8 @@ def dci_gradient_from_trace(P: FloatArray, Wm: FloatArray, H: FloatArray, T: Flo
     `dci_gradient_from_directions` with 2 sum_k p_k C(q, u_k)^T u_k = T.
     """
     n = Wm.shape[0]
-    Q = Wm @ P  # (n, 3)
+    Q = np.empty((n, 3))
+    matmul_into(Wm, P, Q)
     grad = np.empty(n)
     for i in range(n):
         s = 0.0

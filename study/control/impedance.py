@@ -45,6 +45,7 @@ from study.control.joint_limits import JointLimitAvoidance, joint_limit_torque
 from study.control.laws import ImpedanceLaw, evaluate_law_vector, law_vector
 from study.control.manipulability import det3, manipulability, manipulability_gradient
 from study.control.observer import MomentumObserver, ObserverParams
+from study.fp_order import matmul_into, matvec_into, symmetrize
 from study.robots.kinematics import jacobian_derivative, jacobian_dot_times_dq
 from study.robots.model import ControlModel, inertia_derivative_trace, model_pass
 from study.robots.plant import CommandKind, Sensors
@@ -123,9 +124,11 @@ def operational_terms(
     s of A = J M^-1 J^T are inverted as s / (s^2 + rho^2), rho^2 = threshold^2 - s_min^2 when the
     smallest one s_min drops below ``threshold`` [1/kg].
     """
-    Wm = _cholesky_solve(M, J.T.copy())  # M^-1 J^T
-    A = J @ Wm
-    A = 0.5 * (A + A.T)
+    n = M.shape[0]
+    Wm = _cholesky_solve(M, J.T)  # M^-1 J^T
+    A = np.empty((3, 3))
+    matmul_into(J, Wm, A)  # the products in BLAS's order (study.fp_order), without its calls
+    symmetrize(A)
     tr = A[0, 0] + A[1, 1] + A[2, 2]
     det = det3(A)
     if tr > 0 and 4.0 * det / (tr * tr) >= threshold:  # lower bound of the smallest eigenvalue
@@ -136,9 +139,11 @@ def operational_terms(
         if s[0] < threshold:
             rho2 = threshold * threshold - s[0] * s[0]
         inv = s / (s * s + rho2)
-        L = (V * inv) @ V.T
-    JdynT = np.ascontiguousarray((Wm @ L).T)
-    return Wm, np.asarray(L, dtype=np.float64), JdynT
+        L = np.empty((3, 3))
+        matmul_into(V * inv, V.T, L)
+    JdynT = np.empty((3, n))
+    matmul_into(Wm, L, JdynT.T)
+    return Wm, L, JdynT
 
 
 @njit(cache=True)
@@ -318,7 +323,8 @@ def _control_step(
         Wm, L, JdynT = operational_terms(M, J, par[_THRESHOLD])
         JdynT_ns = operational_terms(Ma, J, par[_THRESHOLD])[2] if par[_DRIVE] == 1.0 else JdynT
     H = jacobian_derivative(J6)
-    xd = J @ dq
+    xd = np.empty(3)
+    matvec_into(J, dq, xd)
     jdot_dq = jacobian_dot_times_dq(H, dq)
     mode = par[_NULL_MODE]
     if mode == 2.0:  # DCI, eq. (18)

@@ -6,6 +6,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from study.fp_order import matmul_into
+
 FloatArray = NDArray[np.float64]
 
 
@@ -22,7 +24,9 @@ def det3(A: FloatArray) -> float:
 @njit(cache=True)
 def manipulability(J: FloatArray) -> float:
     """m(q) = sqrt(det(J J^T)), eq. (11) of 000, for the (3, n) translational Jacobian."""
-    return float(np.sqrt(max(det3(J @ J.T), 0.0)))
+    JJt = np.empty((3, 3))
+    matmul_into(J, J.T, JJt)  # J @ J.T in BLAS's order (study.fp_order)
+    return float(np.sqrt(max(det3(JJt), 0.0)))
 
 
 @njit(cache=True)
@@ -38,10 +42,14 @@ def manipulability_gradient(J: FloatArray, H: FloatArray) -> tuple[float, FloatA
         H: Its derivative, H[i] = dJ/dq_i, (n, 3, n).
     """
     n = J.shape[1]
-    JJt = J @ J.T
+    JJt = np.empty((3, 3))
+    matmul_into(J, J.T, JJt)  # the products in BLAS's order (study.fp_order); det, inv LAPACK's
     m = float(np.sqrt(max(np.linalg.det(JJt), 0.0)))
-    Jpinv = J.T @ np.linalg.inv(JJt)
+    Jpinv = np.empty((n, 3))
+    matmul_into(J.T, np.asarray(np.linalg.inv(JJt), dtype=np.float64), Jpinv)
+    HJ = np.empty((3, 3))
     grad = np.empty(n)
     for i in range(n):
-        grad[i] = m * np.trace(H[i] @ Jpinv)
+        matmul_into(H[i], Jpinv, HJ)
+        grad[i] = m * np.trace(HJ)
     return m, grad

@@ -22,6 +22,7 @@ import pinocchio as pin
 from numba import njit
 from numpy.typing import NDArray
 
+from study.fp_order import matmul_into
 from study.robots.description import RobotDescription, to_pinocchio
 
 FloatArray = NDArray[np.float64]
@@ -469,7 +470,8 @@ def inertia_derivative_trace(b: Bodies, W: FloatArray, P: FloatArray) -> FloatAr
     n, k = W.shape
     S = b.S
     out = np.zeros(n)
-    Q = W @ P
+    Q = np.empty((n, k))
+    matmul_into(W, P, Q)  # W @ P in BLAS's order (study.fp_order)
     X = np.empty((6, n))
     H = np.empty((6, n))
     for c in range(k):
