@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import Q_OTHER, Q_WRITE, run_impedance
+from numba import njit
 
-from study.control.impedance import ImpedanceParams
+from study.control.impedance import ImpedanceParams, _null_space_input
 from study.control.laws import ImpedanceLaw
 from study.control.observer import ObserverParams
 from study.robots.description import RobotDescription
@@ -264,3 +265,33 @@ def test_fused_step_with_drive_inertia_matches_reference(lwr4_desc: RobotDescrip
         tau, f_hat = _reference_step(model, params, q, dq, tau_meas, f, r, integral, p0)
         np.testing.assert_allclose(out.command, tau, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(out.force_estimate_n, f_hat, rtol=1e-9, atol=1e-9)
+
+
+@njit(cache=False)
+def _numba_sum_of_squares(u: np.ndarray) -> float:
+    return np.sum(u * u)
+
+
+def test_null_space_input_equals_the_expression_it_replaced() -> None:
+    """The saturated null-space input plus the joint-limit torque, in one loop, equals the
+    kernel's former ``u * (u_max / np.sqrt(np.sum(u * u))) + u_jl`` bit for bit (saturated and
+    not), for 7 and 12 joints: numba's ``np.sum`` adds in sequence (numpy's own sum would not
+    from 8 elements on: it sums pairwise)."""
+    rng = np.random.default_rng(8)
+    saturated = 0
+    for k in range(2000):
+        n = 7 if k % 2 else 12
+        u = rng.normal(size=n) * np.exp(rng.normal(size=n) * 2)
+        u_jl = np.where(rng.random(n) < 0.7, 0.0, rng.normal(size=n))
+        u_max = float(rng.uniform(0.1, 20.0))
+        squares = 0.0
+        for v in u * u:
+            squares += float(v)
+        assert _numba_sum_of_squares(u) == squares
+        ref, norm = u.copy(), np.sqrt(squares)
+        if norm > u_max:
+            ref = ref * (u_max / norm)
+            saturated += 1
+        ref = ref + u_jl
+        assert np.array_equal(_null_space_input(u, u_max, u_jl).view(np.uint64), ref.view(np.uint64))
+    assert 200 < saturated < 1800

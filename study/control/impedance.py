@@ -283,12 +283,29 @@ def _observer_and_torque(
         for i in range(n):
             tau_ext_hat[i] = J[0, i] * f_hat[0] + J[1, i] * f_hat[1] + J[2, i] * f_hat[2]
     damping, mass = evaluate_law_vector(law, xd, damping_scale)
-    norm = np.sqrt(np.sum(u * u))
-    if norm > u_max:
-        u = u * (u_max / norm)
-    u = u + u_jl
-    tau = impedance_torque(J, L, JdynT_ns, jdot_dq, xd, f_hat, damping, mass, nle, tau_ext_hat, u, k_d, dq)
+    w = _null_space_input(u, u_max, u_jl)
+    tau = impedance_torque(J, L, JdynT_ns, jdot_dq, xd, f_hat, damping, mass, nle, tau_ext_hat, w, k_d, dq)
     return tau, f_hat, damping, mass
+
+
+@njit(cache=True)
+def _null_space_input(u: FloatArray, u_max: float, u_jl: FloatArray) -> FloatArray:
+    """u saturated in norm at ``u_max``, plus the joint-limit torque ``u_jl`` (one array; the
+    norm's sum of squares in the sequential order of numba's ``np.sum(u * u)``)."""
+    n = u.shape[0]
+    s = 0.0
+    for i in range(n):
+        s += u[i] * u[i]
+    norm = np.sqrt(s)
+    out = np.empty(n)
+    if norm > u_max:
+        k = u_max / norm
+        for i in range(n):
+            out[i] = u[i] * k + u_jl[i]
+    else:
+        for i in range(n):
+            out[i] = u[i] + u_jl[i]
+    return out
 
 
 # Layout of the controller's parameter vector and of the output buffer of `_control_step`.
