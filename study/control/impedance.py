@@ -45,6 +45,7 @@ from study.control.joint_limits import JointLimitAvoidance, joint_limit_torque
 from study.control.laws import ImpedanceLaw, evaluate_law_vector, law_vector
 from study.control.manipulability import det3, manipulability, manipulability_gradient
 from study.control.observer import MomentumObserver, ObserverParams
+from study.fp_order import matmul_into, matvec_into, symmetrize
 from study.robots.kinematics import jacobian_derivative, jacobian_dot_times_dq
 from study.robots.model import ControlModel, inertia_derivative_trace, model_pass
 from study.robots.plant import CommandKind, Sensors
@@ -123,9 +124,11 @@ def operational_terms(
     s of A = J M^-1 J^T are inverted as s / (s^2 + rho^2), rho^2 = threshold^2 - s_min^2 when the
     smallest one s_min drops below ``threshold`` [1/kg].
     """
-    Wm = _cholesky_solve(M, J.T.copy())  # M^-1 J^T
-    A = J @ Wm
-    A = 0.5 * (A + A.T)
+    n = M.shape[0]
+    Wm = _cholesky_solve(M, J.T)  # M^-1 J^T
+    A = np.empty((3, 3))
+    matmul_into(J, Wm, A)  # the products in BLAS's order (study.fp_order), without its calls
+    symmetrize(A)
     tr = A[0, 0] + A[1, 1] + A[2, 2]
     det = det3(A)
     if tr > 0 and 4.0 * det / (tr * tr) >= threshold:  # lower bound of the smallest eigenvalue
@@ -136,9 +139,11 @@ def operational_terms(
         if s[0] < threshold:
             rho2 = threshold * threshold - s[0] * s[0]
         inv = s / (s * s + rho2)
-        L = (V * inv) @ V.T
-    JdynT = np.ascontiguousarray((Wm @ L).T)
-    return Wm, np.asarray(L, dtype=np.float64), JdynT
+        L = np.empty((3, 3))
+        matmul_into(V * inv, V.T, L)
+    JdynT = np.empty((3, n))
+    matmul_into(Wm, L, JdynT.T)
+    return Wm, L, JdynT
 
 
 @njit(cache=True)
@@ -278,12 +283,29 @@ def _observer_and_torque(
         for i in range(n):
             tau_ext_hat[i] = J[0, i] * f_hat[0] + J[1, i] * f_hat[1] + J[2, i] * f_hat[2]
     damping, mass = evaluate_law_vector(law, xd, damping_scale)
-    norm = np.sqrt(np.sum(u * u))
-    if norm > u_max:
-        u = u * (u_max / norm)
-    u = u + u_jl
-    tau = impedance_torque(J, L, JdynT_ns, jdot_dq, xd, f_hat, damping, mass, nle, tau_ext_hat, u, k_d, dq)
+    w = _null_space_input(u, u_max, u_jl)
+    tau = impedance_torque(J, L, JdynT_ns, jdot_dq, xd, f_hat, damping, mass, nle, tau_ext_hat, w, k_d, dq)
     return tau, f_hat, damping, mass
+
+
+@njit(cache=True)
+def _null_space_input(u: FloatArray, u_max: float, u_jl: FloatArray) -> FloatArray:
+    """u saturated in norm at ``u_max``, plus the joint-limit torque ``u_jl`` (one array; the
+    norm's sum of squares in the sequential order of numba's ``np.sum(u * u)``)."""
+    n = u.shape[0]
+    s = 0.0
+    for i in range(n):
+        s += u[i] * u[i]
+    norm = np.sqrt(s)
+    out = np.empty(n)
+    if norm > u_max:
+        k = u_max / norm
+        for i in range(n):
+            out[i] = u[i] * k + u_jl[i]
+    else:
+        for i in range(n):
+            out[i] = u[i] + u_jl[i]
+    return out
 
 
 # Layout of the controller's parameter vector and of the output buffer of `_control_step`.
@@ -318,7 +340,8 @@ def _control_step(
         Wm, L, JdynT = operational_terms(M, J, par[_THRESHOLD])
         JdynT_ns = operational_terms(Ma, J, par[_THRESHOLD])[2] if par[_DRIVE] == 1.0 else JdynT
     H = jacobian_derivative(J6)
-    xd = J @ dq
+    xd = np.empty(3)
+    matvec_into(J, dq, xd)
     jdot_dq = jacobian_dot_times_dq(H, dq)
     mode = par[_NULL_MODE]
     if mode == 2.0:  # DCI, eq. (18)
