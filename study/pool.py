@@ -99,8 +99,9 @@ def _watch(parent_pid: int, runner_pid: int) -> None:
     os._exit(70)
 
 
-def init_worker(runner_pid: int) -> None:
-    """Pool initializer: die with the fork server and the runner; leave Ctrl-C to the runner.
+def init_worker(runner_pid: int, warm: Callable[[], object] | None = None) -> None:
+    """Pool initializer: die with the fork server and the runner; leave Ctrl-C to the runner;
+    then run ``warm`` (e.g. `study.warmup.warm_up`: compile kernels before the first item).
 
     The parent may have died before the death signal was armed: the check right after closes
     that window.
@@ -111,18 +112,23 @@ def init_worker(runner_pid: int) -> None:
     if _orphaned(parent, runner_pid):
         os._exit(70)
     threading.Thread(target=_watch, args=(parent, runner_pid), name="runner-watch", daemon=True).start()
+    if warm is not None:
+        warm()
 
 
-def new_pool(jobs: int, preload: tuple[str, ...] = ()) -> ProcessPoolExecutor:
+def new_pool(
+    jobs: int, preload: tuple[str, ...] = (), warm: Callable[[], object] | None = None
+) -> ProcessPoolExecutor:
     """``jobs`` workers forked by a fork server that imported ``preload`` once; they die with this
-    process, hold none of its file descriptors and ignore SIGINT."""
+    process, hold none of its file descriptors and ignore SIGINT; each runs ``warm`` (picklable)
+    before its first item."""
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1, got {jobs}")
     ctx = multiprocessing.get_context("forkserver")
     os.environ[RUNNER_ENV] = str(os.getpid())
     ctx.set_forkserver_preload(["study.pool_guard", *preload])  # used when the fork server starts
     return ProcessPoolExecutor(
-        max_workers=jobs, mp_context=ctx, initializer=init_worker, initargs=(os.getpid(),)
+        max_workers=jobs, mp_context=ctx, initializer=init_worker, initargs=(os.getpid(), warm)
     )
 
 
@@ -148,7 +154,8 @@ def run_in_pool(
     fn: Callable[[Any], Any],
     items: Iterable[Any],
     jobs: int,
-    pool_factory: Callable[[int, tuple[str, ...]], Any] = new_pool,
+    pool_factory: Callable[[int, tuple[str, ...], Callable[[], object] | None], Any] = new_pool,
+    warm: Callable[[], object] | None = None,
 ) -> Generator[tuple[Any, Any], None, None]:
     """Run ``fn(item)`` in ``jobs`` workers, at most ``jobs`` in flight; yield (item, result).
 
@@ -156,13 +163,13 @@ def run_in_pool(
     each item as it is handed out. An exception raised by ``fn`` is re-raised here; the death of
     a worker is not: each item it took with it yields a `Retrying` notice, is run once more,
     alone, and gives its result or `WorkerDied`. The module that defines ``fn`` is imported
-    once, by the fork server.
+    once, by the fork server. Each worker runs ``warm`` (if given) before its first item.
     """
     preload = (fn.__module__,) if getattr(fn, "__module__", "__main__") != "__main__" else ()
     it = iter(items)
     retry: deque[Any] = deque()
     flying: dict[Future[Any], tuple[Any, bool]] = {}  # future -> (item, is a retry)
-    pool = pool_factory(jobs, preload)
+    pool = pool_factory(jobs, preload, warm)
     try:
         while True:
             _hand_out(pool, fn, it, retry, flying, jobs)
@@ -174,7 +181,7 @@ def run_in_pool(
                 rest, _ = wait(list(flying))
                 yield from _collect(rest, flying, retry)
                 stop_pool(pool)
-                pool = pool_factory(jobs, preload)
+                pool = pool_factory(jobs, preload, warm)
     finally:
         stop_pool(pool)
 

@@ -61,6 +61,7 @@ from study.subjects.cohort import load_cohort, sample_cohort, subjects_table
 from study.subjects.params import SubjectParams
 from study.tasks.registry import build_task as build_task  # re-exported: the task of a trial
 from study.trial_spec import TrialSpec as TrialSpec  # re-exported (it lived here)
+from study.warmup import pool_warm_up
 
 #: Columns of results.csv, in order (task-specific metrics follow them).
 RESULT_COLUMNS = (
@@ -593,7 +594,10 @@ def run_protocol(
         raise
     rows: dict[str, dict[str, object]] = {}
     work = [(s, str(trials_dir), rerun) for s in specs]
-    done = run_in_pool(_run_and_save, work, jobs) if jobs > 1 and len(specs) > 1 else _inline(work)
+    if jobs > 1 and len(specs) > 1:  # the workers share out numba's compiling (study.warmup)
+        done = run_in_pool(_run_and_save, work, jobs, warm=pool_warm_up(specs))
+    else:
+        done = _inline(work)
     try:
         for (spec, _, _), result in done:
             if isinstance(result, Retrying):  # its worker died: it runs once more

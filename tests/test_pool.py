@@ -86,3 +86,22 @@ def test_closing_the_iteration_early_kills_the_running_workers(tmp_path: Path) -
 def _sleepy(item: tuple[str, str]) -> tuple[str, int]:
     time.sleep(5.0 if item[0] == "slow" else 0.01)
     return item[0], os.getpid()
+
+
+def _mark_warm(folder: str) -> None:
+    """Picklable warm-up: leaves a file named after the worker's pid."""
+    (Path(folder) / str(os.getpid())).write_text("warm")
+
+
+def _warm_before(item: str) -> tuple[int, bool]:
+    """Picklable task: whether this worker's warm-up ran before its item."""
+    return os.getpid(), (Path(item) / str(os.getpid())).exists()
+
+
+def test_each_worker_runs_the_warm_up_before_its_first_item(tmp_path: Path) -> None:
+    from functools import partial
+
+    warm = partial(_mark_warm, str(tmp_path))
+    got = list(run_in_pool(_warm_before, [str(tmp_path)] * 4, jobs=2, warm=warm))
+    assert len(got) == 4 and all(warm for _, (_, warm) in got)
+    assert {p.name for p in tmp_path.iterdir()} == {str(pid) for _, (pid, _) in got}  # each worker's own

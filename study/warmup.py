@@ -1,0 +1,231 @@
+"""Numba compiling from nothing, shared out between a pool's workers (issue 13: the cold demo).
+
+A fresh install has no numba cache: every worker of a pool compiles the kernels of a trial
+before its first step (about 50 s of CPU on the writing task, 27 s of it the impedance
+controller's `_control_step`), and with two workers both compile the same kernels at the same
+time. Two things here make each kernel compiled once, by one worker, while the others compile
+other kernels:
+
+* `compile_once`: every cached kernel a worker compiles is compiled under an exclusive lock
+  (``flock``) on a file beside the kernel's numba cache index. A worker that needs a kernel
+  another one is compiling waits for that lock and then loads the kernel from the cache.
+* `warm_up`: before its first trial each worker compiles the kernels the run's trials will call
+  (`hints`: known signatures, largest first), skipping any whose lock another worker holds, so
+  that one worker takes `_control_step` while the other compiles the rest.
+
+Neither changes what is computed: a kernel loaded from the cache is the machine code the same
+compilation produced. With a warm cache the warm-up only loads, from the cache, the kernels the
+first trial would load. The hints are the kernels' argument types written out (`KernelHint`);
+a hint whose types no longer match the call costs one needless compilation, never a wrong result
+(tests/test_warmup.py checks them against a real trial's kernels).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import importlib
+import os
+import sys
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from functools import partial
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from study.trial_spec import TrialSpec
+
+LOCK_SUFFIX = ".compile-lock"
+"""Appended to a kernel's numba index file (``<name>.nbi``) to name its compile lock."""
+
+_TYPE_CODES = {"f": "float64", "i": "int64", "u": "uint8", "b": "boolean"}
+
+
+@dataclass(frozen=True)
+class KernelHint:
+    """A kernel and the argument types of its call: ``args`` is a space-separated list of codes,
+    ``f`` / ``i`` / ``u`` / ``b`` a float64 / int64 / uint8 / bool scalar, followed by a digit for a
+    C-contiguous array of that many dimensions (``f2``: a 2-d float64 array)."""
+
+    module: str
+    name: str
+    args: str
+
+    def dispatcher(self) -> Any:
+        """The kernel's numba dispatcher (imports its module)."""
+        return getattr(importlib.import_module(self.module), self.name)
+
+    def arg_types(self) -> tuple[Any, ...]:
+        """The numba types of ``args``."""
+        return tuple(_numba_type(code) for code in self.args.split())
+
+    def compile(self) -> None:
+        """Compile the kernel for these types, or load it from the cache."""
+        self.dispatcher().compile(self.arg_types())
+
+
+def _numba_type(code: str) -> Any:
+    """The numba type of one code of `KernelHint.args`."""
+    from numba import types
+
+    scalar = getattr(types, _TYPE_CODES[code[0]])
+    if len(code) == 1:
+        return scalar
+    return types.Array(scalar, int(code[1:]), "C")
+
+
+def _hints(module: str, *kernels: tuple[str, str]) -> tuple[KernelHint, ...]:
+    return tuple(KernelHint(module, name, args) for name, args in kernels)
+
+
+IMPEDANCE = _hints("study.control.impedance", ("_control_step", "f2 f1 f1 f1 f1 f1 f1 f1 f1 f1 f1 f2 f1 f1"))
+"""The impedance controller's step (27 s of the writing trial's ~50 s of compiling)."""
+
+ELASTIC_PLANT = _hints(
+    "study.robots.plant",
+    ("_elastic_command", "f1 f1 f1 b f1 f1 f1 f1 f1"),
+    ("_site_velocity", "f2 f1 f1 f1 i1 f1"),
+    ("_transmission_rows", "f2 f1 f1 f1 i2 f f"),
+    ("_finite", "f1 f1"),
+)
+"""The torque plant with elastic joints (the LWR4 under the impedance controller)."""
+
+WRITING_SUBJECT = (
+    *_hints("study.subjects.subject", ("subject_step", "f1 f1 f2 f2 f1 f1 f2 f1 f1 f1 f1 f1 f f b")),
+    *_hints("study.subjects.path_table", ("point", "f2 f f f")),
+    *_hints("study.subjects.arm", ("frame_into", "f1 f1 f2")),
+    *_hints("study.subjects.subject", ("in_view_into", "f1 f1 f1")),
+)
+"""The synthetic subject on the writing task (10 s, most of it `subject_step`)."""
+
+APPEND_FULL_ARGS = "f2 f2 f2 f2 f3 f2 f1 f3 f2 i f f1 f1 f1 f1 f f f1 f1 f f1 f1 f1 f2 f1 f f2 f1"
+
+EVERY_TRIAL = (
+    *_hints("study.logs.blocks", ("fill_records", "f2 i i i u1 i1 i1 i1 i1 i1 u2")),
+    *_hints("study.logs.stream", ("_append_full", APPEND_FULL_ARGS)),
+    *_hints("study.control.safety", ("_check_kernel", "f1 f1 f1 f1 f1 f1 f1 f1 f1 f2 f3 f3 f1 f")),
+    *_hints("study.control.safety", ("_sos_step", "f2 f3 f1")),
+    *_hints("study.logs.writer", ("_place_records", "u1 u2 i1 u2 i1 u2 i1")),
+)
+"""The log writer and the safety monitor (every trial)."""
+
+
+def _impedance_arm(spec: TrialSpec) -> bool:
+    return bool(spec.table("robot").name != "point" and spec.condition.controller.kind == "impedance")
+
+
+def _elastic_arm(spec: TrialSpec) -> bool:
+    return _impedance_arm(spec) and not spec.table("robot").rigid
+
+
+def _writing_subject(spec: TrialSpec) -> bool:
+    return spec.protocol.meta.task == "writing" and spec.subject is not None
+
+
+HINT_GROUPS: tuple[tuple[Callable[[TrialSpec], bool], tuple[KernelHint, ...]], ...] = (
+    (_impedance_arm, IMPEDANCE),
+    (_writing_subject, WRITING_SUBJECT),
+    (_elastic_arm, ELASTIC_PLANT),
+    (lambda spec: True, EVERY_TRIAL),
+)
+"""Each group of hints with the trials that call its kernels, in the order they are warmed up
+(largest first: the first worker takes `_control_step`, the others what is left)."""
+
+
+def hints(specs: Iterable[TrialSpec]) -> tuple[KernelHint, ...]:
+    """The kernels the trials ``specs`` call whose signatures are known, largest groups first."""
+    specs = list(specs)
+    return tuple(h for needed, group in HINT_GROUPS if any(needed(s) for s in specs) for h in group)
+
+
+def lock_path(dispatcher: Any) -> str | None:
+    """The compile lock file of a cached kernel (beside its numba index), None if not cached."""
+    cache_file = getattr(getattr(dispatcher, "_cache", None), "_cache_file", None)
+    index = getattr(cache_file, "_index_path", None)  # numba's caching has no public accessor
+    return f"{index}{LOCK_SUFFIX}" if isinstance(index, str) else None
+
+
+_HELD: set[str] = set()
+"""The compile locks this process holds (a kernel compiled within its own compilation, as a
+recursive one is, must not wait for itself: ``flock`` locks of two opens of a file exclude each
+other even in one process)."""
+
+
+@contextlib.contextmanager
+def kernel_lock(path: str | None, blocking: bool = True) -> Iterator[bool]:
+    """Hold the exclusive lock ``path`` (True), or, with ``blocking`` False and the lock held by
+    another process, do not wait (False). No path, or a lock this process holds already: True."""
+    if path is None or path in _HELD:
+        yield True
+        return
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
+        except BlockingIOError:
+            yield False
+            return
+        _HELD.add(path)
+        try:
+            yield True
+        finally:
+            _HELD.discard(path)
+    finally:
+        os.close(fd)  # releases the lock
+
+
+def compile_once() -> None:
+    """From now on this process compiles each cached kernel under its lock (`kernel_lock`), so
+    that it waits for a kernel another process is compiling and loads it from the cache."""
+    from numba.core.dispatcher import Dispatcher
+
+    if getattr(Dispatcher.compile, "_compile_once", False):
+        return
+    plain = Dispatcher.compile
+
+    def compile(self: Any, sig: Any) -> Any:
+        with kernel_lock(lock_path(self)):
+            return plain(self, sig)  # first looks in memory, then in the cache
+
+    compile._compile_once = True  # type: ignore[attr-defined]
+    Dispatcher.compile = compile  # type: ignore[method-assign]
+
+
+def warm_up(kernels: Iterable[KernelHint]) -> list[KernelHint]:
+    """Compile (or load) each of ``kernels`` in turn, skipping those another process is compiling
+    (the trial then waits for them, `compile_once`). Returns the kernels skipped.
+
+    A hint that fails to compile is reported on stderr and skipped: the trial compiles what it
+    calls on its own, so a stale hint costs time, not the run.
+    """
+    compile_once()
+    skipped = []
+    for hint in kernels:
+        try:
+            with kernel_lock(lock_path(hint.dispatcher()), blocking=False) as mine:
+                if mine:
+                    hint.compile()  # compile_once finds the lock held by this process
+                else:
+                    skipped.append(hint)
+        except Exception as exc:  # noqa: BLE001 - a warm-up must not fail the run
+            print(f"study: warm-up of {hint.module}.{hint.name} skipped: {exc}", file=sys.stderr)
+    return skipped
+
+
+def pool_warm_up(specs: Iterable[TrialSpec]) -> Callable[[], object]:
+    """What each pool worker of a run of ``specs`` runs before its first trial (picklable)."""
+    return partial(warm_up, hints(specs))
+
+
+__all__ = [
+    "EVERY_TRIAL",
+    "HINT_GROUPS",
+    "KernelHint",
+    "compile_once",
+    "hints",
+    "kernel_lock",
+    "lock_path",
+    "pool_warm_up",
+    "warm_up",
+]

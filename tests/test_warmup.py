@@ -1,0 +1,138 @@
+"""Numba's compiling shared out between processes (study.warmup).
+
+References: the kernel's ``flock`` held by another process (a forked child), and the kernels a
+real trial calls, read from numba's dispatchers in a fresh interpreter.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import subprocess
+import sys
+from multiprocessing.process import BaseProcess
+from multiprocessing.synchronize import Event
+from pathlib import Path
+
+import pytest
+
+from study import warmup
+from study.protocols import load_protocol
+from study.runner import resolve_cohort, sample_subjects, trials
+from study.trial_spec import TrialSpec
+
+ROOT = Path(__file__).resolve().parent.parent
+DEMO = ("subjects.n=1", "subjects.training_repetitions=0", "protocol.repetitions=1")
+SMALL = warmup.KernelHint("study.robots.plant", "_finite", "f1 f1")
+OTHER = warmup.KernelHint("study.control.safety", "_sos_step", "f2 f3 f1")
+
+pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="flock, fork")
+
+
+def _hold(path: str, held: Event, release: Event) -> None:
+    """In a child: hold the lock ``path`` until told to let go."""
+    with warmup.kernel_lock(path) as mine:
+        assert mine
+        held.set()
+        release.wait(30)
+
+
+def _held_elsewhere(path: str | None) -> tuple[BaseProcess, Event]:
+    ctx = multiprocessing.get_context("fork")
+    held, release = ctx.Event(), ctx.Event()
+    child = ctx.Process(target=_hold, args=(path, held, release))
+    child.start()
+    assert held.wait(30)
+    return child, release
+
+
+def _demo_specs(protocol: str = "writing-task") -> list[TrialSpec]:
+    overrides = list(DEMO) if protocol == "writing-task" else []
+    p = load_protocol(ROOT / "protocols" / f"{protocol}.toml", overrides)
+    return list(trials(p, sample_subjects(p, resolve_cohort(p, None))))
+
+
+def test_a_lock_another_process_holds_is_not_taken_and_is_taken_once_released() -> None:
+    path = warmup.lock_path(SMALL.dispatcher())
+    assert path is not None and path.endswith(".nbi" + warmup.LOCK_SUFFIX)
+    child, release = _held_elsewhere(path)
+    with warmup.kernel_lock(path, blocking=False) as mine:
+        assert not mine
+    release.set()
+    child.join(30)
+    with warmup.kernel_lock(path, blocking=False) as mine:
+        assert mine
+        with warmup.kernel_lock(path, blocking=False) as again:  # re-entrant in this process
+            assert again
+
+
+def test_the_warm_up_skips_a_kernel_another_process_compiles_and_compiles_the_others() -> None:
+    child, release = _held_elsewhere(warmup.lock_path(OTHER.dispatcher()))
+    try:
+        skipped = warmup.warm_up([OTHER, SMALL])
+    finally:
+        release.set()
+        child.join(30)
+    assert skipped == [OTHER]
+    assert SMALL.arg_types() in SMALL.dispatcher().signatures  # compiled or loaded from the cache
+
+
+def _compile_in_child(go: Event, done: str) -> None:
+    go.wait(30)
+    warmup.compile_once()
+    SMALL.compile()
+    Path(done).write_text("compiled")
+
+
+def test_a_process_waits_for_a_kernel_another_one_is_compiling(tmp_path: Path) -> None:
+    done = tmp_path / "done"
+    ctx = multiprocessing.get_context("fork")
+    go = ctx.Event()
+    child = ctx.Process(target=_compile_in_child, args=(go, str(done)))
+    child.start()  # before the lock is taken: a forked child would share it
+    with warmup.kernel_lock(warmup.lock_path(SMALL.dispatcher())):
+        go.set()
+        child.join(1.0)
+        assert child.is_alive() and not done.exists()  # it cannot compile while the lock is held here
+    child.join(60)
+    assert child.exitcode == 0 and done.read_text() == "compiled"
+
+
+def test_the_hints_follow_the_trials_components() -> None:
+    writing = set(warmup.hints(_demo_specs()))
+    force = set(warmup.hints(_demo_specs("force-step")))
+    one_dof = set(warmup.hints(_demo_specs("one-dof")))
+    assert set(warmup.WRITING_SUBJECT) <= writing and not set(warmup.WRITING_SUBJECT) & force
+    assert set(warmup.IMPEDANCE) <= force and not set(warmup.IMPEDANCE) & one_dof  # the point robot
+    assert one_dof == set(warmup.EVERY_TRIAL)
+    assert warmup.hints(_demo_specs())[0] == warmup.IMPEDANCE[0]  # the largest first
+
+
+TRIAL_KERNELS = """
+import json, sys
+from numba.core.registry import CPUDispatcher
+from study.protocols import load_protocol
+from study.runner import resolve_cohort, run_trial, sample_subjects, trials
+from pathlib import Path
+p = load_protocol(sys.argv[2], sys.argv[3:])
+run_trial(next(iter(trials(p, sample_subjects(p, resolve_cohort(p, None))))), log_path=Path(sys.argv[1]))
+seen = {}
+for name, mod in list(sys.modules.items()):
+    for attr, v in list(vars(mod).items()) if name.startswith("study") else ():
+        if isinstance(v, CPUDispatcher) and v.py_func.__module__ == name and v.signatures:
+            seen[f"{name}.{attr}"] = [str(s) for s in v.signatures]
+print(json.dumps(seen))
+"""
+
+
+def test_every_hint_is_a_kernel_and_signature_the_demo_trial_calls(tmp_path: Path) -> None:
+    """In a fresh interpreter (nothing warmed up): the demo's first trial, then each hint's
+    dispatcher must hold an overload of the hint's types."""
+    env = {**os.environ, "PYTHONPATH": f"{ROOT}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+    protocol = str(ROOT / "protocols" / "writing-task.toml")
+    args = [sys.executable, "-c", TRIAL_KERNELS, str(tmp_path / "trial.mcap"), protocol, *DEMO]
+    out = subprocess.run(args, capture_output=True, text=True, env=env, check=True)
+    seen = json.loads(out.stdout.splitlines()[-1])
+    for hint in warmup.hints(_demo_specs()):
+        assert str(hint.arg_types()) in seen.get(f"{hint.module}.{hint.name}", []), hint
