@@ -74,12 +74,26 @@ def _numba_type(code: str) -> Any:
     return types.Array(scalar, int(code[1:]), "C")
 
 
+OBSERVER_ARGS = "b f2 f2 f2 f2 f2 f1 f1 f1 f1 f1 f1 f1 f1 f1 f1 f1 f1 f f f1 f f1 f f1 f"
+
+
 def _hints(module: str, *kernels: tuple[str, str]) -> tuple[KernelHint, ...]:
     return tuple(KernelHint(module, name, args) for name, args in kernels)
 
 
+IMPEDANCE_PARTS = (
+    *_hints("study.robots.model", ("model_pass", "f2 f1 f1")),
+    *_hints(
+        "study.control.impedance", ("_observer_and_torque", OBSERVER_ARGS), ("operational_terms", "f2 f2 f")
+    ),
+    *_hints("study.control.manipulability", ("manipulability_gradient", "f2 f3")),
+)
+"""The four largest kernels `_control_step` calls (19 of its 27 s): compiled first, by whichever
+workers are free, so that the worker compiling `_control_step` then loads them from the cache."""
+
 IMPEDANCE = _hints("study.control.impedance", ("_control_step", "f2 f1 f1 f1 f1 f1 f1 f1 f1 f1 f1 f2 f1 f1"))
-"""The impedance controller's step (27 s of the writing trial's ~50 s of compiling)."""
+"""The impedance controller's step (27 s of the writing trial's ~50 s of compiling, its parts
+included)."""
 
 ELASTIC_PLANT = _hints(
     "study.robots.plant",
@@ -123,8 +137,9 @@ def _writing_subject(spec: TrialSpec) -> bool:
 
 
 HINT_GROUPS: tuple[tuple[Callable[[TrialSpec], bool], tuple[KernelHint, ...]], ...] = (
-    (_impedance_arm, IMPEDANCE),
+    (_impedance_arm, IMPEDANCE_PARTS),
     (_writing_subject, WRITING_SUBJECT),
+    (_impedance_arm, IMPEDANCE),
     (_elastic_arm, ELASTIC_PLANT),
     (lambda spec: True, EVERY_TRIAL),
 )

@@ -106,7 +106,7 @@ def test_the_hints_follow_the_trials_components() -> None:
     assert set(warmup.WRITING_SUBJECT) <= writing and not set(warmup.WRITING_SUBJECT) & force
     assert set(warmup.IMPEDANCE) <= force and not set(warmup.IMPEDANCE) & one_dof  # the point robot
     assert one_dof == set(warmup.EVERY_TRIAL)
-    assert warmup.hints(_demo_specs())[0] == warmup.IMPEDANCE[0]  # the largest first
+    assert warmup.hints(_demo_specs())[:4] == warmup.IMPEDANCE_PARTS  # the largest first
 
 
 TRIAL_KERNELS = """
@@ -134,5 +134,27 @@ def test_every_hint_is_a_kernel_and_signature_the_demo_trial_calls(tmp_path: Pat
     args = [sys.executable, "-c", TRIAL_KERNELS, str(tmp_path / "trial.mcap"), protocol, *DEMO]
     out = subprocess.run(args, capture_output=True, text=True, env=env, check=True)
     seen = json.loads(out.stdout.splitlines()[-1])
-    for hint in warmup.hints(_demo_specs()):
+    top_level = [h for h in warmup.hints(_demo_specs()) if h not in warmup.IMPEDANCE_PARTS]
+    for hint in top_level:  # loaded from the cache, a kernel's callees are not seen (test below)
         assert str(hint.arg_types()) in seen.get(f"{hint.module}.{hint.name}", []), hint
+
+
+CALLEES = """
+import json, sys
+from study import warmup
+warmup.IMPEDANCE[0].compile()
+parts = warmup.IMPEDANCE_PARTS
+print(json.dumps({f"{h.module}.{h.name}": [str(s) for s in h.dispatcher().signatures] for h in parts}))
+"""
+
+
+@pytest.mark.slow  # numba compiles the impedance controller from nothing: ~30 s of CPU
+def test_the_hinted_parts_of_the_control_step_are_the_kernels_and_signatures_it_calls(tmp_path: Path) -> None:
+    """With an empty numba cache (NUMBA_CACHE_DIR), compiling `_control_step` compiles its
+    callees; each of `IMPEDANCE_PARTS` must be one of them, with the hint's types."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    env["PYTHONPATH"] = f"{ROOT}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"
+    out = subprocess.run([sys.executable, "-c", CALLEES], capture_output=True, text=True, env=env, check=True)
+    seen = json.loads(out.stdout.splitlines()[-1])
+    for hint in warmup.IMPEDANCE_PARTS:
+        assert str(hint.arg_types()) in seen[f"{hint.module}.{hint.name}"], hint
