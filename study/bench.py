@@ -13,7 +13,9 @@ The first four rows keep their order: `study.cli.bench` divides rows 2 and 3 by 
 
 from __future__ import annotations
 
+import os
 import resource
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -314,19 +316,20 @@ def _saved_trial(file: str, overrides: list[str]) -> tuple[float, int, float, fl
     return wall, steps, size / sim_s if sim_s > 0 else float("nan"), cpu
 
 
-def _python_wall(args: list[str], repeats: int = 3) -> float:
-    """Median wall time [s] of ``python ARGS`` in a fresh process."""
-    return _python_times(args, repeats)[0]
+def _python_wall(args: list[str], repeats: int = 3, copy: Path | None = None) -> float:
+    """Median wall time [s] of ``python ARGS`` in a fresh process (in ``copy``, see `_python_times`)."""
+    return _python_times(args, repeats, copy)[0]
 
 
-def _python_times(args: list[str], repeats: int = 3) -> tuple[float, float]:
+def _python_times(args: list[str], repeats: int = 3, copy: Path | None = None) -> tuple[float, float]:
     """Median wall and CPU (user + system of the child) time [s] of ``python ARGS`` in a fresh
-    process."""
+    process; with ``copy`` (a `fresh_copy`), run in that folder on its sources."""
+    env = {**os.environ, "PYTHONPATH": str(copy)} if copy else None
     walls, cpus = [], []
     for _ in range(repeats):
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         start = time.perf_counter()
-        subprocess.run([sys.executable, *args], check=True, capture_output=True)
+        subprocess.run([sys.executable, *args], check=True, capture_output=True, env=env, cwd=copy)
         walls.append(time.perf_counter() - start)
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
@@ -337,7 +340,9 @@ _STUDY = ["-c", "import sys; from study.cli import app; sys.argv[0] = 'study'; a
 """``python`` arguments that run the ``study`` command."""
 
 
-def trial_bench(study_wall: bool = False, writing_s: float = 30.0) -> list[DesignRow]:
+def trial_bench(
+    study_wall: bool = False, writing_s: float = 30.0, cold_demo: bool = False
+) -> list[DesignRow]:
     """The targets of issue 13, each beside its floor measured in the same run: a writing trial
     (synthetic subject, hardware effects, DCI, its log) per step end to end against the physics
     + dynamics floor; a force-step trial end to end against the bench's full loop; the wall of
@@ -346,8 +351,10 @@ def trial_bench(study_wall: bool = False, writing_s: float = 30.0) -> list[Desig
     writing trial's and the 1 s run's CPU time beside the same floors in CPU time (steadier than
     wall on a loaded machine); with
     ``study_wall``, the full writing-task study at --jobs 2 against its steps at the physics floor
-    on two cores (about a minute). ``writing_s``: the writing trial's time-out (it ends when the
-    figure is complete, about 15 s simulated)."""
+    on two cores (about a minute); with ``cold_demo``, `study demo` from a fresh copy of the
+    sources against the same demo warm (`cold_demo_row`, about a minute and a half).
+    ``writing_s``: the writing trial's time-out (it ends when the figure is complete, about 15 s
+    simulated)."""
     elastic_floor = _floor(False, 1000)
     elastic_floor_cpu = _floor(False, 1000, time.process_time)
     loop = _loop_cost(False, 2000, record=True)
@@ -380,7 +387,35 @@ def trial_bench(study_wall: bool = False, writing_s: float = 30.0) -> list[Desig
     ]  # fmt: skip
     if study_wall:
         rows.append(_study_row(elastic_floor))
+    if cold_demo:
+        rows.append(cold_demo_row())
     return rows
+
+
+FRESH_INSTALL = ("study", "protocols", "subjects")
+"""What `study demo` reads from a checkout: the package, the protocol and the cohort file."""
+
+
+def fresh_copy(dest: Path) -> Path:
+    """Copy `FRESH_INSTALL` of this checkout into ``dest`` without any ``__pycache__`` (so no
+    numba cache: a fresh install); returns ``dest``. Run it from ``dest`` (``python -c`` puts
+    the working folder first on ``sys.path``) with ``dest`` on ``PYTHONPATH``."""
+    root = Path(__file__).resolve().parent.parent
+    for name in FRESH_INSTALL:
+        shutil.copytree(root / name, dest / name, ignore=shutil.ignore_patterns("__pycache__"))
+    return dest
+
+
+def cold_demo_row() -> DesignRow:
+    """`study demo` (its default ``--jobs 2``) in a `fresh_copy` (numba compiling every kernel
+    from nothing) beside the same demo run again in that copy (the cache it left), wall [s]."""
+    with tempfile.TemporaryDirectory() as tmp:
+        copy = fresh_copy(Path(tmp))
+        demo = [*_STUDY, "demo", "--out", f"{tmp}/demo"]
+        cold = _python_wall(demo, 1, copy)
+        warm = _python_wall(demo, 1, copy)
+    name = "study demo from a fresh copy (numba compiling from nothing), wall (floor: the demo warm)"
+    return DesignRow(name, cold, warm, "s", "< 60 s")
 
 
 def _study_row(floor_us: float) -> DesignRow:

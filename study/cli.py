@@ -711,6 +711,10 @@ def bench(
         bool,
         typer.Option("--study/--no-study", help="Also time the writing-task study at --jobs 2 (a minute)"),
     ] = False,
+    cold_demo: Annotated[
+        bool,
+        typer.Option("--cold-demo", help="Also time the demo from a fresh copy, numba compiling anew"),
+    ] = False,
 ) -> None:
     """Print the cost per 1 ms control step of the full loop beside the physics+dynamics floor."""
     from study.bench import run_bench
@@ -730,7 +734,7 @@ def bench(
     from study.bench import trial_bench
 
     typer.echo(f"\nwhole trials (issue 13)\n{'what':<96} {'figure':>8} {'floor':>8} {'target':>10}")
-    for d in trial_bench(study_wall=study):
+    for d in trial_bench(study_wall=study, cold_demo=cold_demo):
         typer.echo(f"{d.name:<96} {d.figure:>6.1f} {d.unit:<2} {d.floor:>6.1f} {d.unit:<2} {d.target:>10}")
     if not design:
         return

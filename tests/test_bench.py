@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -33,3 +38,23 @@ def test_trial_bench_rows_have_their_floors_and_the_log_meets_its_byte_target() 
     # CPU rows: a trial's CPU per step cannot be below the physics + dynamics it runs each step,
     # and a process's CPU not below the imports it shares with the floor
     assert rows[4].figure > rows[4].floor and rows[5].figure > rows[5].floor
+
+
+def test_the_fresh_copy_runs_its_own_sources_without_any_numba_cache(tmp_path: Path) -> None:
+    from study.bench import fresh_copy
+
+    copy = fresh_copy(tmp_path)
+    assert not list(copy.rglob("__pycache__")) and (copy / "protocols" / "writing-task.toml").exists()
+    where = subprocess.run(
+        [sys.executable, "-c", "import study.warmup; print(study.warmup.__file__)"],
+        env={**os.environ, "PYTHONPATH": str(copy)}, cwd=copy, capture_output=True, text=True, check=True,
+    ).stdout.strip()  # fmt: skip
+    assert Path(where).is_relative_to(tmp_path)
+
+
+@pytest.mark.slow
+def test_the_cold_demo_row_compiles_from_nothing_and_is_slower_than_the_warm_demo() -> None:
+    from study.bench import cold_demo_row
+
+    row = cold_demo_row()
+    assert row.unit == "s" and 0 < row.floor < row.figure  # ~25 s of compiling on two workers
