@@ -50,6 +50,9 @@ class KernelHint:
     module: str
     name: str
     args: str
+    part_of: KernelHint | None = None
+    """The kernel that calls this one, if the hint is for the caller's sake: skipped once the
+    caller is in the cache (its cached code holds this one's)."""
 
     def dispatcher(self) -> Any:
         """The kernel's numba dispatcher (imports its module)."""
@@ -77,23 +80,28 @@ def _numba_type(code: str) -> Any:
 OBSERVER_ARGS = "b f2 f2 f2 f2 f2 f1 f1 f1 f1 f1 f1 f1 f1 f1 f1 f1 f1 f f f1 f f1 f f1 f"
 
 
-def _hints(module: str, *kernels: tuple[str, str]) -> tuple[KernelHint, ...]:
-    return tuple(KernelHint(module, name, args) for name, args in kernels)
+def _hints(
+    module: str, *kernels: tuple[str, str], part_of: KernelHint | None = None
+) -> tuple[KernelHint, ...]:
+    return tuple(KernelHint(module, name, args, part_of) for name, args in kernels)
 
-
-IMPEDANCE_PARTS = (
-    *_hints("study.robots.model", ("model_pass", "f2 f1 f1")),
-    *_hints(
-        "study.control.impedance", ("_observer_and_torque", OBSERVER_ARGS), ("operational_terms", "f2 f2 f")
-    ),
-    *_hints("study.control.manipulability", ("manipulability_gradient", "f2 f3")),
-)
-"""The four largest kernels `_control_step` calls (19 of its 27 s): compiled first, by whichever
-workers are free, so that the worker compiling `_control_step` then loads them from the cache."""
 
 IMPEDANCE = _hints("study.control.impedance", ("_control_step", "f2 f1 f1 f1 f1 f1 f1 f1 f1 f1 f1 f2 f1 f1"))
 """The impedance controller's step (27 s of the writing trial's ~50 s of compiling, its parts
 included)."""
+
+IMPEDANCE_PARTS = (
+    *_hints("study.robots.model", ("model_pass", "f2 f1 f1"), part_of=IMPEDANCE[0]),
+    *_hints(
+        "study.control.impedance",
+        ("_observer_and_torque", OBSERVER_ARGS),
+        ("operational_terms", "f2 f2 f"),
+        part_of=IMPEDANCE[0],
+    ),
+    *_hints("study.control.manipulability", ("manipulability_gradient", "f2 f3"), part_of=IMPEDANCE[0]),
+)
+"""The four largest kernels `_control_step` calls (19 of its 27 s): compiled first, by whichever
+workers are free, so that the worker compiling `_control_step` then loads them from the cache."""
 
 ELASTIC_PLANT = _hints(
     "study.robots.plant",
@@ -153,11 +161,30 @@ def hints(specs: Iterable[TrialSpec]) -> tuple[KernelHint, ...]:
     return tuple(h for needed, group in HINT_GROUPS if any(needed(s) for s in specs) for h in group)
 
 
-def lock_path(dispatcher: Any) -> str | None:
-    """The compile lock file of a cached kernel (beside its numba index), None if not cached."""
+def index_path(dispatcher: Any) -> str | None:
+    """The numba cache index file (``.nbi``) of a kernel, None if it is not cached."""
     cache_file = getattr(getattr(dispatcher, "_cache", None), "_cache_file", None)
     index = getattr(cache_file, "_index_path", None)  # numba's caching has no public accessor
-    return f"{index}{LOCK_SUFFIX}" if isinstance(index, str) else None
+    return index if isinstance(index, str) else None
+
+
+def lock_path(dispatcher: Any) -> str | None:
+    """The compile lock file of a cached kernel (beside its numba index), None if not cached."""
+    index = index_path(dispatcher)
+    return f"{index}{LOCK_SUFFIX}" if index else None
+
+
+def in_cache(hint: KernelHint) -> bool:
+    """Whether numba's cache has an index for the kernel no older than its source file (numba
+    discards an index older than the source)."""
+    dispatcher = hint.dispatcher()
+    index = index_path(dispatcher)
+    if index is None:
+        return False
+    try:
+        return os.path.getmtime(index) >= os.path.getmtime(dispatcher.py_func.__code__.co_filename)
+    except OSError:
+        return False
 
 
 _HELD: set[str] = set()
@@ -209,7 +236,8 @@ def compile_once() -> None:
 
 def warm_up(kernels: Iterable[KernelHint]) -> list[KernelHint]:
     """Compile (or load) each of ``kernels`` in turn, skipping those another process is compiling
-    (the trial then waits for them, `compile_once`). Returns the kernels skipped.
+    (the trial then waits for them, `compile_once`) and the parts of a kernel already in the
+    cache. Returns the kernels another process held.
 
     A hint that fails to compile is reported on stderr and skipped: the trial compiles what it
     calls on its own, so a stale hint costs time, not the run.
@@ -218,6 +246,8 @@ def warm_up(kernels: Iterable[KernelHint]) -> list[KernelHint]:
     skipped = []
     for hint in kernels:
         try:
+            if hint.part_of is not None and in_cache(hint.part_of):
+                continue  # loading the caller loads this one's code with it
             with kernel_lock(lock_path(hint.dispatcher()), blocking=False) as mine:
                 if mine:
                     hint.compile()  # compile_once finds the lock held by this process
@@ -235,10 +265,14 @@ def pool_warm_up(specs: Iterable[TrialSpec]) -> Callable[[], object]:
 
 __all__ = [
     "EVERY_TRIAL",
+    "IMPEDANCE",
+    "IMPEDANCE_PARTS",
     "HINT_GROUPS",
     "KernelHint",
     "compile_once",
     "hints",
+    "in_cache",
+    "index_path",
     "kernel_lock",
     "lock_path",
     "pool_warm_up",

@@ -78,6 +78,18 @@ def test_the_warm_up_skips_a_kernel_another_process_compiles_and_compiles_the_ot
     assert SMALL.arg_types() in SMALL.dispatcher().signatures  # compiled or loaded from the cache
 
 
+def test_a_part_of_a_cached_kernel_is_skipped_and_a_failing_hint_only_reported(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    SMALL.compile()  # now in the cache
+    assert warmup.in_cache(SMALL)
+    part = warmup.KernelHint("study.no_such_module", "kernel", "f1", part_of=SMALL)
+    assert warmup.warm_up([part]) == [] and capsys.readouterr().err == ""  # not even imported
+    stale = warmup.KernelHint("study.no_such_module", "kernel", "f1")
+    assert warmup.warm_up([stale, SMALL]) == []  # the run goes on
+    assert "warm-up of study.no_such_module.kernel skipped" in capsys.readouterr().err
+
+
 def _compile_in_child(go: Event, done: str) -> None:
     go.wait(30)
     warmup.compile_once()
