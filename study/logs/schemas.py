@@ -9,6 +9,7 @@ after a separator line and a ``MSG: pkg/Type`` line, as rosbag2 writes them.
 
 from __future__ import annotations
 
+import functools
 import re
 from dataclasses import dataclass
 from importlib import resources
@@ -77,8 +78,10 @@ def all_definitions() -> dict[str, str]:
     return {**STANDARD_DEFINITIONS, **project_definitions()}
 
 
+@functools.cache
 def schema_text(type_name: str) -> str:
-    """The ``ros2msg`` schema of ``type_name`` (``pkg/msg/Type``) with its dependent types.
+    """The ``ros2msg`` schema of ``type_name`` (``pkg/msg/Type``) with its dependent types
+    (computed once per process: every trial's log writes the same schemas).
 
     Raises:
         LogFormatError: The type or one of its dependencies is not defined here.

@@ -10,6 +10,7 @@ byte what the encoder writes for the same values (`tests/test_logs_writer.py` ch
 
 from __future__ import annotations
 
+import functools
 import struct
 from collections.abc import Callable
 from typing import Any
@@ -36,8 +37,10 @@ def float_marker(j: int) -> float:
     )
 
 
+@functools.cache
 def encoder(type_name: str, schema: str) -> Callable[[Any], bytes]:
-    """The ``mcap_ros2`` CDR encoder of ``type_name`` for the schema text ``schema``."""
+    """The ``mcap_ros2`` CDR encoder of ``type_name`` for the schema text ``schema`` (built once
+    per process and schema: parsing the definitions cost ~5 ms of every trial's log)."""
     encoders = serialize_dynamic(type_name, schema)
     if type_name not in encoders:
         raise LogFormatError(f"schema of {type_name!r} defines {sorted(encoders)}, not the type itself")
