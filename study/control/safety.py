@@ -16,6 +16,7 @@ a dimensionless index: about 1 when the high-frequency content reaches ``v_ref``
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Literal
 
@@ -100,16 +101,28 @@ class HighPass:
         nyquist = 0.5 / dt_s
         if cutoff_hz >= nyquist:
             raise ValueError(f"high-pass cut-off {cutoff_hz} Hz is above Nyquist {nyquist} Hz")
-        self.sos = butter_highpass_sos(order, cutoff_hz / nyquist)
+        sos, self._zi = _design(order, cutoff_hz / nyquist)
+        self.sos = sos.copy()
         self.z = np.zeros((self.sos.shape[0], 2, 3))
         self._primed = False
 
     def __call__(self, x: FloatArray) -> FloatArray:
         if not self._primed:  # start at steady state: a constant input gives zero output
-            zi = sosfilt_zi(self.sos)
+            zi = self._zi
             self.z = zi[:, :, None] * x[None, None, :]
             self._primed = True
         return _sos_step(self.sos, self.z, np.asarray(x, dtype=np.float64))
+
+
+@functools.lru_cache(maxsize=32)
+def _design(order: int, wn: float) -> tuple[FloatArray, FloatArray]:
+    """The sections and their steady-state initial conditions (`butter_highpass_sos`,
+    `sosfilt_zi`), designed once per process and cut-off (two filters per trial; ~0.8 ms each)."""
+    sos = butter_highpass_sos(order, wn)
+    zi = sosfilt_zi(sos)
+    sos.flags.writeable = False
+    zi.flags.writeable = False
+    return sos, zi
 
 
 @njit(cache=True)
