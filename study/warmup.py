@@ -103,13 +103,21 @@ IMPEDANCE_PARTS = (
 """The four largest kernels `_control_step` calls (19 of its 27 s): compiled first, by whichever
 workers are free, so that the worker compiling `_control_step` then loads them from the cache."""
 
-ELASTIC_PLANT = _hints(
-    "study.robots.plant",
-    ("_elastic_command", "f1 f1 f1 b f1 f1 f1 f1 f1"),
-    ("_site_velocity", "f2 f1 f1 f1 i1 f1"),
-    ("_transmission_rows", "f2 f1 f1 f1 i2 f f"),
-    ("_finite", "f1 f1"),
-)
+def _elastic_plant_hints() -> tuple[KernelHint, ...]:
+    """The torque plant's period in one kernel calling MuJoCo's C step where the plants use it
+    (`study.robots.mj_native.AVAILABLE`), else the Python loop's two kernels."""
+    from study.robots import mj_native
+
+    period = (
+        (("_elastic_period", "i1 f1 f1 f1 b f2 f1 f1 f1 f1 f1 f1 f1 i2 f f i"),)
+        if mj_native.AVAILABLE
+        else (("_elastic_command", "f1 f1 f1 b f1 f1 f1 f1 f1"), ("_transmission_rows", "f2 f1 f1 f1 i2 f f"))
+    )
+    rest = (("_site_velocity", "f2 f1 f1 f1 i1 f1"), ("_finite", "f1 f1"))
+    return _hints("study.robots.plant", *period, *rest)
+
+
+ELASTIC_PLANT = _elastic_plant_hints()
 """The torque plant with elastic joints (the LWR4 under the impedance controller)."""
 
 WRITING_SUBJECT = (

@@ -104,4 +104,5 @@ def test_each_worker_runs_the_warm_up_before_its_first_item(tmp_path: Path) -> N
     warm = partial(_mark_warm, str(tmp_path))
     got = list(run_in_pool(_warm_before, [str(tmp_path)] * 4, jobs=2, warm=warm))
     assert len(got) == 4 and all(warm for _, (_, warm) in got)
-    assert {p.name for p in tmp_path.iterdir()} == {str(pid) for _, (pid, _) in got}  # each worker's own
+    # each worker that ran an item warmed itself (one worker may take all four instant items)
+    assert {str(pid) for _, (pid, _) in got} <= {p.name for p in tmp_path.iterdir()}
