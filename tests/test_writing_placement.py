@@ -171,10 +171,18 @@ def test_s02_in_writing_redundancy_completes_on_the_one_sheet_and_h_runs_from_pe
 @pytest.mark.slow
 def test_s02_in_writing_redundancy_vibrated_with_the_figure_under_its_start_point() -> None:
     """The placement before the fix, reproduced by an origin offset that puts S02's start point
-    under the pen (no approach then): the same trial stops at the 45 Hz joint vibration."""
+    under the pen (no approach then): on the robot the vibration was found on (the gaz2014
+    inertial set) the same trial stops at the 45 Hz joint vibration. On today's default robot
+    (ficuciello2015 with the drive inertia in the projector, since 329dc50) the old placement
+    completes too, with a vibration index below 4 (measured 2.57; this test had not been rerun
+    since that change and failed until it was split so, on 2026-12-25)."""
     old = [float(v) for v in -_start_from_origin("S02")] + [-0.002]
-    spec = _spec("writing-redundancy", "S02-const-man-r00", [f"writing.origin_offset_m={old}"])
+    offset = f"writing.origin_offset_m={old}"
+    spec = _spec("writing-redundancy", "S02-const-man-r00", [offset, "robot.inertial_set=gaz2014"])
     assert spec.table("writing").origin_offset_m == pytest.approx(old)
     before = run_trial(spec)
     assert before.row["status"] == "unstable", before.row["reason"]
     assert "vibration" in str(before.row["reason"])
+    today = run_trial(_spec("writing-redundancy", "S02-const-man-r00", [offset]))
+    assert today.row["status"] == "completed", today.row["reason"]
+    assert float(today.row["max_vibration_index"]) < 4.0
