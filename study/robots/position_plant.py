@@ -111,7 +111,6 @@ class PositionPlant(ArmPlant):
         self._vff = np.zeros(n)  # velocity feed-forward, per control period
         self._dref = np.zeros(n)  # reference increment per sub-step
         self._integral = np.zeros(n)
-        self._ev = np.zeros(n)
         self._tau = np.zeros(n)
         self._M = np.zeros((self.mj_model.nv, self.mj_model.nv))
         self.native_step = mj_native.AVAILABLE
@@ -191,11 +190,8 @@ class PositionPlant(ArmPlant):
         theta = np.array(self.theta, dtype=float)  # fresh arrays per period, as the numpy loop leaves
         dtheta = np.array(self.dtheta, dtype=float)
         tau_joint = np.empty(self.n)
-        deflection = self._deflection
-        if not isinstance(deflection, np.ndarray):  # 0.0: no compensation (adds as +0.0)
-            deflection = self._no_deflection
         _position_period(
-            self._mj_addresses, applied, deflection, new_reference, elastic,
+            self._mj_addresses, applied, self._deflection_array(), new_reference, elastic,
             self.hw.torque_limits, self._gains, self.Kp, self.Kv, self._tau_ff, self.tau_max, self.K, self.D,
             self.B, self._ref, self._dref, self._vff, self._integral, theta, dtheta, tau_joint,
             self._qpos, self._qvel, self._qfrc, self.qadr, self.vadr,
@@ -205,37 +201,28 @@ class PositionPlant(ArmPlant):
         self.tau_joint = tau_joint
 
     def _actuate(self, command: FloatArray) -> FloatArray:
-        """Motor torque of the cascaded P / PI joint loop for this sub-step [N m]."""
+        """Motor torque of the cascaded P / PI joint loop for this sub-step [N m] (`_ramp` and
+        `_loop_torque`, the kernels `_position_period` runs too)."""
         if command is not self._last_command:
             # New reference this period (step passes the same array to every sub-step): ramp the
             # motor reference linearly to it over the period, as an industrial interpolator does.
-            np.add(command, self._deflection, out=self._dref)
-            self._dref -= self._ref
-            self._dref /= self.substeps
-            np.multiply(self._dref, self.loop.velocity_feedforward / self.h, out=self._vff)
+            _ramp(command, self._deflection_array(), self._ref, self._dref, self._vff, self._gains)
             self._last_command = command
-        self._ref += self._dref
         if self.hw.elastic_joints:
             pos, vel = self.theta, self.dtheta
         else:
             pos, vel = self.mj_data.qpos[self.qadr], self.mj_data.qvel[self.vadr]
-        ev, tau = self._ev, self._tau
-        np.subtract(self._ref, pos, out=ev)
-        ev *= self.Kp
-        ev += self._vff
-        ev -= vel
-        # tau = Kv (ev + Ki * integral) + tau_ff, integrating only while unsaturated
-        np.multiply(self._integral, self.Ki, out=tau)
-        tau += ev
-        tau *= self.Kv
-        tau += self._tau_ff
-        if self.hw.torque_limits:
-            unsat = np.abs(tau) < self.tau_max
-            self._integral[unsat] += self.h * ev[unsat]
-            np.clip(tau, -self.tau_max, self.tau_max, out=tau)
-        else:
-            self._integral += self.h * ev
-        return tau
+        _joint_torques(
+            np.ascontiguousarray(pos, dtype=float), np.ascontiguousarray(vel, dtype=float), self._ref,
+            self._dref, self._vff, self._integral, self.Kp, self.Kv, self._tau_ff, self.tau_max,
+            self.hw.torque_limits, self._gains, self._tau,
+        )  # fmt: skip
+        return self._tau
+
+    def _deflection_array(self) -> FloatArray:
+        """The deflection compensation g(q) / K as an (n,) array (zeros when there is none)."""
+        d = self._deflection
+        return d if isinstance(d, np.ndarray) else self._no_deflection
 
     _last_command: FloatArray | None = None
     _deflection: FloatArray | float = 0.0
@@ -257,36 +244,74 @@ def _position_period(
     operation is the numpy code's, element by element in the same order. ``gains``: (K_i,
     k_ff / h, h, substeps); state arrays updated in place."""
     n = command.shape[0]
-    Ki, kff_h, h, substeps = gains[0], gains[1], gains[2], int(gains[3])
+    h, substeps = gains[2], int(gains[3])
     for step in range(substeps):
         if new_reference and step == 0:
-            for i in range(n):
-                dref[i] = ((command[i] + deflection[i]) - ref[i]) / gains[3]
-                vff[i] = dref[i] * kff_h
+            _ramp(command, deflection, ref, dref, vff, gains)
         for i in range(n):
             q, dq = qpos[qadr[i]], qvel[vadr[i]]
             if elastic:
                 tau_joint[i] = K[i] * (theta[i] - q) + D[i] * (dtheta[i] - dq)
-                pos, vel = theta[i], dtheta[i]
-            else:
-                pos, vel = q, dq
-            ref[i] += dref[i]
-            ev = (((ref[i] - pos) * Kp[i]) + vff[i]) - vel
-            tau = (((integral[i] * Ki) + ev) * Kv[i]) + tau_ff[i]
-            if limits:
-                if abs(tau) < tau_max[i]:
-                    integral[i] += h * ev
-                if tau < -tau_max[i]:
-                    tau = -tau_max[i]
-                elif tau > tau_max[i]:
-                    tau = tau_max[i]
-            else:
-                integral[i] += h * ev
-            if elastic:
+                tau = _loop_torque(
+                    i, theta[i], dtheta[i], ref, dref, vff, integral, Kp, Kv, tau_ff, tau_max, limits, gains
+                )
                 ddtheta = (tau - tau_joint[i]) / B[i]
                 dtheta[i] = dtheta[i] + h * ddtheta
                 theta[i] = theta[i] + h * dtheta[i]
             else:
-                tau_joint[i] = tau
+                tau_joint[i] = _loop_torque(
+                    i, q, dq, ref, dref, vff, integral, Kp, Kv, tau_ff, tau_max, limits, gains
+                )
             qfrc[vadr[i]] = tau_joint[i]
         mj_native.mj_step(mj[0], mj[1])
+
+
+@njit(cache=True)
+def _ramp(
+    command: FloatArray, deflection: FloatArray, ref: FloatArray, dref: FloatArray, vff: FloatArray,
+    gains: FloatArray,
+) -> None:  # fmt: skip
+    """A new reference: the motor reference's increment per sub-step, ((q_ref + g / K) - ref) /
+    substeps, and its velocity feed-forward, the increment times k_ff / h (in place)."""
+    for i in range(command.shape[0]):
+        dref[i] = ((command[i] + deflection[i]) - ref[i]) / gains[3]
+        vff[i] = dref[i] * gains[1]
+
+
+@njit(cache=True)
+def _loop_torque(
+    i: int, pos: float, vel: float, ref: FloatArray, dref: FloatArray, vff: FloatArray,
+    integral: FloatArray, Kp: FloatArray, Kv: FloatArray, tau_ff: FloatArray, tau_max: FloatArray,
+    limits: bool, gains: FloatArray,
+) -> float:  # fmt: skip
+    """Joint i's motor torque for one sub-step (module docstring): the reference advanced by its
+    increment, w_ref = K_p (theta_ref - theta) + k_ff dq_ref, tau = K_v [(w_ref - dtheta) + w_i I]
+    + g, the integrator advanced only while unsaturated, tau clipped to the limits (NaN stays
+    NaN); ``ref`` and ``integral`` updated in place."""
+    Ki, h = gains[0], gains[2]
+    ref[i] += dref[i]
+    ev = (((ref[i] - pos) * Kp[i]) + vff[i]) - vel
+    tau = (((integral[i] * Ki) + ev) * Kv[i]) + tau_ff[i]
+    if limits:
+        if abs(tau) < tau_max[i]:
+            integral[i] += h * ev
+        if tau < -tau_max[i]:
+            tau = -tau_max[i]
+        elif tau > tau_max[i]:
+            tau = tau_max[i]
+    else:
+        integral[i] += h * ev
+    return tau
+
+
+@njit(cache=True)
+def _joint_torques(
+    pos: FloatArray, vel: FloatArray, ref: FloatArray, dref: FloatArray, vff: FloatArray,
+    integral: FloatArray, Kp: FloatArray, Kv: FloatArray, tau_ff: FloatArray, tau_max: FloatArray,
+    limits: bool, gains: FloatArray, out: FloatArray,
+) -> None:  # fmt: skip
+    """`_loop_torque` of every joint into ``out`` (one sub-step of the Python loop)."""
+    for i in range(pos.shape[0]):
+        out[i] = _loop_torque(
+            i, pos[i], vel[i], ref, dref, vff, integral, Kp, Kv, tau_ff, tau_max, limits, gains
+        )
