@@ -361,7 +361,10 @@ def trial_bench(
     one = ["subjects.n=1", "subjects.training_repetitions=0", "protocol.repetitions=1"]
     writing = [*one, f"protocol.duration_s={writing_s:g}"]
     wall, steps, bytes_per_s, cpu = _saved_trial(WRITING_PROTOCOL, writing)
-    fs_wall, fs_steps, _, _ = _saved_trial(FORCE_STEP_PROTOCOL, ["protocol.duration_s=2"])
+    # Median of three, as the loop it is compared with (`_loop_cost`): one 2 s trial is ~0.1 s.
+    force_steps = [_saved_trial(FORCE_STEP_PROTOCOL, ["protocol.duration_s=2"]) for _ in range(3)]
+    fs_steps = force_steps[0][1]
+    fs_wall = float(np.median([w for w, *_ in force_steps]))
     with tempfile.TemporaryDirectory() as tmp:
         force_step = str(_protocols_dir() / FORCE_STEP_PROTOCOL)
         runs = [
@@ -374,7 +377,7 @@ def trial_bench(
     rows = [
         DesignRow(f"writing trial end to end, {steps} steps, per step (floor: 4 x mj_step + computeAllTerms)",
                   wall / max(steps, 1) * 1e6, elastic_floor, "us", "<= 60 us"),
-        DesignRow("force-step trial end to end, per step (floor: the bench's full loop, hardware effects)",
+        DesignRow("force-step trial end to end, per step, median of 3 (floor: the bench's full loop)",
                   fs_wall / max(fs_steps, 1) * 1e6, loop, "us", "<= 1.3 x"),
         DesignRow("study run of a 1 s force-step trial, wall (floor: python with numpy, mujoco, pin, numba)",
                   float(np.median([w for w, _ in runs])), start_wall, "s", "< 1.5 s"),

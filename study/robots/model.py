@@ -112,7 +112,7 @@ class ControlModel:
         self.desc = desc
         self.model = to_pinocchio(desc)
         self.data = self.model.createData()
-        self.model_no_gravity = to_pinocchio(desc)
+        self.model_no_gravity = pin.Model(self.model)  # a copy (building it again costs ~0.5 ms)
         self.model_no_gravity.gravity = pin.Motion.Zero()
         self.data_no_gravity = self.model_no_gravity.createData()
         self.tool_frame = self.model.getFrameId(desc.tool.name)
