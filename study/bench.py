@@ -360,6 +360,9 @@ def trial_bench(
     loop = _loop_cost(False, 2000, record=True)
     one = ["subjects.n=1", "subjects.training_repetitions=0", "protocol.repetitions=1"]
     writing = [*one, f"protocol.duration_s={writing_s:g}"]
+    # The first trial of a process loads its kernels from numba's cache (a study's worker does it
+    # before its first trial, `study.worker_preload`); the target row is the next one.
+    first_wall, first_steps, _, _ = _saved_trial(WRITING_PROTOCOL, writing)
     wall, steps, bytes_per_s, cpu = _saved_trial(WRITING_PROTOCOL, writing)
     # Median of three, as the loop it is compared with (`_loop_cost`): one 2 s trial is ~0.1 s.
     force_steps = [_saved_trial(FORCE_STEP_PROTOCOL, ["protocol.duration_s=2"]) for _ in range(3)]
@@ -387,6 +390,8 @@ def trial_bench(
                   cpu / max(steps, 1) * 1e6, elastic_floor_cpu, "us", "<= 60 us"),
         DesignRow("study run of a 1 s force-step trial, CPU (floor: the same python start in CPU time)",
                   float(np.median([c for _, c in runs])), start_cpu, "s", "< 1.5 s"),
+        DesignRow("writing trial end to end, the first of its process (kernels loaded from the cache)",
+                  first_wall / max(first_steps, 1) * 1e6, elastic_floor, "us", ""),
     ]  # fmt: skip
     if study_wall:
         rows.append(_study_row(elastic_floor))

@@ -28,7 +28,7 @@ def test_trial_bench_rows_have_their_floors_and_the_log_meets_its_byte_target() 
     from study.bench import RAW_METRIC_NUMBERS, trial_bench
 
     rows = trial_bench(writing_s=4.0)
-    assert [r.unit for r in rows] == ["us", "us", "s", "kB", "us", "s"]
+    assert [r.unit for r in rows] == ["us", "us", "s", "kB", "us", "s", "us"]
     assert all(np.isfinite(r.figure) and r.figure > 0 and np.isfinite(r.floor) and r.floor > 0 for r in rows)
     log = rows[3]
     # bytes are not a timing: the default log of a writing trial is within the target, and above
