@@ -243,6 +243,12 @@ def _segment(frame: pd.DataFrame, t_start: float, t_end: float) -> pd.DataFrame:
     return frame[(t >= t_start) & (t <= t_end)]
 
 
+def _columns(frame: pd.DataFrame, names: list[str], rows: NDArray[np.bool_]) -> FloatArray:
+    """The rows ``rows`` of the float columns ``names``, (k, len(names)): column by column (a
+    frame's row mask and list selection copy every column, ~10 ms per writing trial)."""
+    return np.column_stack([frame[c].to_numpy(dtype=float)[rows] for c in names])
+
+
 def path_metrics(
     frame: pd.DataFrame,
     reference_xy: FloatArray,
@@ -266,20 +272,19 @@ def path_metrics(
     if not math.isfinite(t_pen_down_s) or frame.empty:
         nan = float("nan")
         return TaskMetrics(nan, nan, nan, l_d, l_d, nan, nan, nan, nan, nan, nan)
-    end = t_complete_s if math.isfinite(t_complete_s) else float(frame["t_s"].iloc[-1])
     t = frame["t_s"].to_numpy()
+    end = t_complete_s if math.isfinite(t_complete_s) else float(t[-1])
     rows = (t >= t_pen_down_s) & (t <= end)
-    seg = frame[rows]
-    xy = seg[["x_m", "y_m"]].to_numpy()
+    xy = _columns(frame, ["x_m", "y_m"], rows)
     down = None if pen_down is None else np.asarray(pen_down, dtype=bool)[rows]
     l_e = polyline_length(xy, down)
     inked = np.ones(len(xy), dtype=bool) if down is None else down
-    f = seg[FORCE].to_numpy()
-    v = seg[VEL].to_numpy()
+    f = _columns(frame, FORCE, rows)
+    v = _columns(frame, VEL, rows)
     fn = np.linalg.norm(f, axis=1) if len(f) else np.zeros(1)
-    dt = float(np.median(np.diff(frame["t_s"]))) if len(frame) > 1 else 0.0
+    dt = float(np.median(np.diff(t))) if len(frame) > 1 else 0.0
     speed = np.linalg.norm(v, axis=1) if len(v) else np.zeros(1)
-    vib = seg["vibration_index"].to_numpy() if "vibration_index" in seg else np.zeros(len(seg))
+    vib = frame["vibration_index"].to_numpy()[rows] if "vibration_index" in frame else np.zeros(len(xy))
     slow = vib[speed < slow_speed_m_s] if len(vib) else vib
     return TaskMetrics(
         time_s=(end - t_pen_down_s) if math.isfinite(t_complete_s) else float("nan"),
