@@ -106,40 +106,33 @@ app = typer.Typer(
 
 
 def _load_run_libraries() -> None:
-    """Import a run's libraries (numpy, numba, MuJoCo, Pinocchio, pandas: `study.runner`) and
-    numba's CPU target registries (which the first kernel call would load: numba.np.*, and
-    scipy.linalg through numba's BLAS check) with the cyclic garbage collector paused, then move
-    every object they created to the permanent generation (`gc.freeze`), and freeze the heap
-    again at exit (issue 13: startup).
+    """Import a run's libraries with the collector paused, the heap then frozen
+    (`study.run_libraries`), and freeze the heap again at exit (issue 13: startup).
 
-    The ~200 000 objects those imports create live as long as the process, yet each full
-    collection walks them all: ~0.3 s of CPU of a 1 s trial's `study run` went to collections
-    during the imports and numba's first dispatch, and 0.6-0.9 s to the interpreter's final
-    collections at exit. The collector still runs on everything the trials create. What the
-    pause costs: the cyclic garbage of the imports is not reclaimed (the peak RSS of a 1 s
-    trial's run is the same, 350 MB). What the freeze at exit changes: objects in reference
-    cycles are left to the operating system without their finalizers; the atexit handlers
-    still run (this one first), the modules are cleared, stdout and stderr are flushed, and
-    every file a command writes is closed before it returns (the runner writes each file whole
-    and closes each trial's log itself). Idempotent: a second call in one process changes
-    nothing.
+    0.6-0.9 s of a 1 s trial's `study run` went to the interpreter's final collections at exit,
+    which walked the same ~200 000 objects of the imports. What the freeze at exit changes:
+    objects in reference cycles are left to the operating system without their finalizers; the
+    atexit handlers still run (this one first), the modules are cleared, stdout and stderr are
+    flushed, and every file a command writes is closed before it returns (the runner writes each
+    file whole and closes each trial's log itself). Idempotent.
     """
+    from study.run_libraries import import_run_libraries
+
     atexit.unregister(gc.freeze)
     atexit.register(gc.freeze)
-    if "study.runner" in sys.modules:
-        return
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        from numba.core.registry import cpu_target
+    import_run_libraries()
 
-        import study.runner  # noqa: F401
 
-        cpu_target.target_context.refresh()  # what a dispatcher's first compile (or cache load) runs
-    finally:
-        gc.freeze()
-        if enabled:
-            gc.enable()
+def _start_trial_pool(jobs: int) -> None:
+    """With ``jobs`` > 1, start the trial pool's fork server before this process imports its own
+    libraries: it imports them and loads the cached kernels for its workers meanwhile, on the
+    other core (`study.worker_preload`; issue 13: a study's start). Unused if the run turns out
+    to have a single trial, or fails before its trials: it exits with this process."""
+    if jobs > 1:
+        from study.pool import start_fork_server
+        from study.warmup import TRIAL_POOL_PRELOAD
+
+        start_fork_server(TRIAL_POOL_PRELOAD)
 
 
 def _fail(message: str, code: int = 2) -> None:
@@ -176,10 +169,12 @@ def run(
     partial file is left, a study's go back to pending), the workers stop, and a study resumes
     with `study run STUDY` (also after kill -9). A full disk stops it with one line (exit 2).
     """
-    _load_run_libraries()
     if protocol.is_dir():
+        _load_run_libraries()
         _run_study(protocol, jobs, executor, scheduler)
         return
+    _start_trial_pool(jobs)
+    _load_run_libraries()
     table = _run(protocol, out, list(set_ or []), jobs, seed, cohort, rerun)
     typer.echo(f"wrote {out}/results.csv ({len(table)} trials) and {out}/trials/")
     _echo_summary(table)
@@ -296,6 +291,7 @@ def demo(
     jobs: Annotated[int, typer.Option("--jobs", min=1, help="Parallel worker processes")] = 2,
 ) -> None:
     """Main job on the defaults: a small writing study (3 subjects x var, hconst, lconst)."""
+    _start_trial_pool(jobs)
     _load_run_libraries()
     import shutil
 

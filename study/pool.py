@@ -124,12 +124,29 @@ def new_pool(
     before its first item."""
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1, got {jobs}")
-    ctx = multiprocessing.get_context("forkserver")
-    os.environ[RUNNER_ENV] = str(os.getpid())
-    ctx.set_forkserver_preload(["study.pool_guard", *preload])  # used when the fork server starts
+    ctx = _fork_server(preload)
     return ProcessPoolExecutor(
         max_workers=jobs, mp_context=ctx, initializer=init_worker, initargs=(os.getpid(), warm)
     )
+
+
+def _fork_server(preload: tuple[str, ...]) -> Any:
+    """The forkserver context, its preload set to `study.pool_guard` and ``preload`` (used when
+    the fork server starts: one fork server serves every pool of a process)."""
+    ctx = multiprocessing.get_context("forkserver")
+    os.environ[RUNNER_ENV] = str(os.getpid())
+    ctx.set_forkserver_preload(["study.pool_guard", *preload])
+    return ctx
+
+
+def start_fork_server(preload: tuple[str, ...]) -> None:
+    """Start the fork server now, importing ``preload``, while this process goes on (a run's
+    own imports and the fork server's then share the two cores; issue 13). The pools created
+    later use it; a process that creates none leaves it to exit with itself (`study.pool_guard`)."""
+    from multiprocessing import forkserver
+
+    _fork_server(preload)
+    forkserver.ensure_running()
 
 
 def worker_pids(pool: ProcessPoolExecutor) -> list[int]:
@@ -156,16 +173,19 @@ def run_in_pool(
     jobs: int,
     pool_factory: Callable[[int, tuple[str, ...], Callable[[], object] | None], Any] = new_pool,
     warm: Callable[[], object] | None = None,
+    preload: tuple[str, ...] | None = None,
 ) -> Generator[tuple[Any, Any], None, None]:
     """Run ``fn(item)`` in ``jobs`` workers, at most ``jobs`` in flight; yield (item, result).
 
     ``items`` is consumed lazily (one more each time an item finishes), so a caller can claim
     each item as it is handed out. An exception raised by ``fn`` is re-raised here; the death of
     a worker is not: each item it took with it yields a `Retrying` notice, is run once more,
-    alone, and gives its result or `WorkerDied`. The module that defines ``fn`` is imported
-    once, by the fork server. Each worker runs ``warm`` (if given) before its first item.
+    alone, and gives its result or `WorkerDied`. The module that defines ``fn`` (or the
+    modules ``preload``) is imported once, by the fork server. Each worker runs ``warm`` (if
+    given) before its first item.
     """
-    preload = (fn.__module__,) if getattr(fn, "__module__", "__main__") != "__main__" else ()
+    if preload is None:
+        preload = (fn.__module__,) if getattr(fn, "__module__", "__main__") != "__main__" else ()
     it = iter(items)
     retry: deque[Any] = deque()
     flying: dict[Future[Any], tuple[Any, bool]] = {}  # future -> (item, is a retry)
@@ -240,6 +260,7 @@ __all__ = [
     "new_pool",
     "pid_alive",
     "run_in_pool",
+    "start_fork_server",
     "stop_pool",
     "worker_pids",
 ]

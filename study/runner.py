@@ -61,7 +61,7 @@ from study.subjects.cohort import load_cohort, sample_cohort, subjects_table
 from study.subjects.params import SubjectParams
 from study.tasks.registry import build_task as build_task  # re-exported: the task of a trial
 from study.trial_spec import TrialSpec as TrialSpec  # re-exported (it lived here)
-from study.warmup import pool_warm_up
+from study.warmup import TRIAL_POOL_PRELOAD, pool_warm_up
 
 #: Columns of results.csv, in order (task-specific metrics follow them).
 RESULT_COLUMNS = (
@@ -599,7 +599,7 @@ def run_protocol(
     rows: dict[str, dict[str, object]] = {}
     work = [(s, str(trials_dir), rerun) for s in specs]
     if jobs > 1 and len(specs) > 1:  # the workers share out numba's compiling (study.warmup)
-        done = run_in_pool(_run_and_save, work, jobs, warm=pool_warm_up(specs))
+        done = run_in_pool(_run_and_save, work, jobs, warm=pool_warm_up(specs), preload=TRIAL_POOL_PRELOAD)
     else:
         done = _inline(work)
     try:

@@ -266,6 +266,31 @@ def warm_up(kernels: Iterable[KernelHint]) -> list[KernelHint]:
     return skipped
 
 
+def load_cached(kernels: Iterable[KernelHint] | None = None) -> list[KernelHint]:
+    """Load from numba's cache each of ``kernels`` (default: every hint of `HINT_GROUPS`) whose
+    index is there and fresh (`in_cache`), compiling none of the others: what the fork server of
+    a trial pool runs once, before it forks the workers (`study.worker_preload`). Returns the
+    kernels loaded. (A hint whose types are not in a fresh index is compiled, as in `warm_up`:
+    tests/test_warmup.py keeps the hints equal to a trial's calls.)"""
+    if kernels is None:
+        kernels = [h for _, group in HINT_GROUPS for h in group]
+    cached = []
+    for hint in kernels:
+        try:
+            if in_cache(hint):
+                cached.append(hint)
+        except Exception as exc:  # noqa: BLE001 - loading ahead must not fail the run
+            print(f"study: preload of {hint.module}.{hint.name} skipped: {exc}", file=sys.stderr)
+    held = warm_up(cached)
+    return [h for h in cached if h not in held]
+
+
+TRIAL_POOL_PRELOAD = ("study.worker_preload", "study.runner")
+"""What the fork server of a run's trial pool imports (after `study.pool_guard`): the workers'
+preparation (`study.worker_preload`), then the module of the trial function
+(`study.runner._run_and_save`)."""
+
+
 def pool_warm_up(specs: Iterable[TrialSpec]) -> Callable[[], object]:
     """What each pool worker of a run of ``specs`` runs before its first trial (picklable)."""
     return partial(warm_up, hints(specs))
@@ -277,11 +302,13 @@ __all__ = [
     "IMPEDANCE_PARTS",
     "HINT_GROUPS",
     "KernelHint",
+    "TRIAL_POOL_PRELOAD",
     "compile_once",
     "hints",
     "in_cache",
     "index_path",
     "kernel_lock",
+    "load_cached",
     "lock_path",
     "pool_warm_up",
     "warm_up",

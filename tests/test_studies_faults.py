@@ -370,3 +370,35 @@ def test_sigterm_stops_a_protocol_run_cleanly(tmp_path: Path) -> None:
         }
         assert read_trial_log(trials / f"{trial_id}.mcap").complete
     assert not (out / "results.csv").exists()
+
+
+def _fork_server_of(pid: int) -> int | None:
+    """The multiprocessing fork server among ``pid``'s descendants, if it has started."""
+    for child in _descendants(pid):
+        try:
+            if b"multiprocessing.forkserver" in Path(f"/proc/{child}/cmdline").read_bytes():
+                return child
+        except OSError:
+            continue
+    return None
+
+
+@pytest.mark.parametrize("stop", [signal.SIGKILL, signal.SIGTERM])
+def test_a_protocol_run_stopped_while_its_fork_server_starts_leaves_no_process(
+    tmp_path: Path, stop: int
+) -> None:
+    # `study run --jobs 2` starts its trial pool's fork server before its own imports
+    # (study.cli._start_trial_pool): stopped then, while both import, nothing outlives it.
+    out, log = tmp_path / "run", tmp_path / "console.log"
+    with open(log, "ab") as console:
+        command = [*CLI, "run", str(_protocol(tmp_path)), "--out", str(out), "--jobs", "2"]
+        proc = subprocess.Popen(command, stdout=console, stderr=console)
+    deadline = time.monotonic() + 30.0
+    while _fork_server_of(proc.pid) is None and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.005)
+    assert _fork_server_of(proc.pid) is not None, "the fork server started before the trials"
+    family = _descendants(proc.pid)
+    os.kill(proc.pid, stop)
+    proc.wait(timeout=20)
+    assert not _gone_within(family, 5.0), "processes of the stopped run outlived it"
+    assert not (out / "results.csv").exists()

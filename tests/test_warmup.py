@@ -170,3 +170,65 @@ def test_the_hinted_parts_of_the_control_step_are_the_kernels_and_signatures_it_
     seen = json.loads(out.stdout.splitlines()[-1])
     for hint in warmup.IMPEDANCE_PARTS:
         assert str(hint.arg_types()) in seen[f"{hint.module}.{hint.name}"], hint
+
+
+PROBE = '''
+import gc, os, sys
+
+def state(_):
+    """What a worker holds before it runs anything of a trial."""
+    from study.robots.plant import _finite
+    return len(_finite.overloads), "numba.np.arraymath" in sys.modules, gc.get_freeze_count()
+'''
+
+DRIVER = """
+import json, sys
+import probe
+from study import warmup
+from study.pool import run_in_pool
+warmup.KernelHint("study.robots.plant", "_finite", "f1 f1").compile()  # in the cache
+preload = warmup.TRIAL_POOL_PRELOAD if sys.argv[1] == "trial" else None
+print(json.dumps([r for _, r in run_in_pool(probe.state, [0, 1], jobs=2, preload=preload)]))
+"""
+
+
+def _worker_states(tmp_path: Path, preload: str) -> list[list[int]]:
+    (tmp_path / "probe.py").write_text(PROBE)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), str(ROOT)])}
+    out = subprocess.run([sys.executable, "-c", DRIVER, preload], env=env, capture_output=True, text=True,
+                         timeout=300, check=True)  # fmt: skip
+    return json.loads(out.stdout.strip().splitlines()[-1])  # type: ignore[no-any-return]
+
+
+def test_the_trial_pools_workers_start_with_the_cached_kernels_loaded_and_the_heap_frozen(
+    tmp_path: Path,
+) -> None:
+    # The fork server of a trial pool (study.worker_preload) loaded the cached kernel once, and
+    # numba's registries, before it forked the workers ...
+    for loaded, registries, frozen in _worker_states(tmp_path, "trial"):
+        assert loaded == 1 and registries and frozen > 100_000
+    # ... a plain pool's workers start with neither (each would load them before its first trial).
+    for loaded, registries, frozen in _worker_states(tmp_path, "plain"):
+        assert loaded == 0 and not registries and frozen == 0
+
+
+def test_loading_ahead_loads_a_cached_kernel_and_compiles_none(tmp_path: Path) -> None:
+    (tmp_path / "fresh_kernel.py").write_text(
+        "from numba import njit\n\n@njit(cache=True)\ndef add_one(x):\n    return x + 1.0\n"
+    )
+    script = (
+        "import sys, json\nfrom study import warmup\nimport fresh_kernel\n"
+        "hint = warmup.KernelHint('fresh_kernel', 'add_one', 'f')\n"
+        "loaded = warmup.load_cached([hint])\n"
+        "print(json.dumps([len(loaded), len(fresh_kernel.add_one.overloads)]))\n"
+        "if sys.argv[1] == 'compile': hint.compile()\n"
+    )
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), str(ROOT)])}
+
+    def run(arg: str) -> list[int]:
+        out = subprocess.run([sys.executable, "-c", script, arg], env=env, capture_output=True, text=True,
+                             timeout=300, check=True)  # fmt: skip
+        return json.loads(out.stdout.strip().splitlines()[-1])  # type: ignore[no-any-return]
+
+    assert run("compile") == [0, 0]  # not in the cache: left alone (then compiled, so cached)
+    assert run("load") == [1, 1]  # in the cache: loaded, in a fresh process
