@@ -285,7 +285,10 @@ def load_cached(kernels: Iterable[KernelHint] | None = None) -> list[KernelHint]
     return [h for h in cached if h not in held]
 
 
-TRIAL_POOL_PRELOAD = ("study.worker_preload", "study.runner")
+WORKER_PRELOAD = "study.worker_preload"
+"""The module whose import, by the fork server of a pool of trials, prepares its workers."""
+
+TRIAL_POOL_PRELOAD = (WORKER_PRELOAD, "study.runner")
 """What the fork server of a run's trial pool imports (after `study.pool_guard`): the workers'
 preparation (`study.worker_preload`), then the module of the trial function
 (`study.runner._run_and_save`)."""
@@ -303,6 +306,7 @@ __all__ = [
     "HINT_GROUPS",
     "KernelHint",
     "TRIAL_POOL_PRELOAD",
+    "WORKER_PRELOAD",
     "compile_once",
     "hints",
     "in_cache",

@@ -14,6 +14,7 @@ from collections.abc import Callable, Iterable, Iterator
 from typing import Any, Protocol
 
 from study.pool import run_in_pool
+from study.warmup import WORKER_PRELOAD
 
 
 class Executor(Protocol):
@@ -48,7 +49,8 @@ class LocalExecutor:
         self.jobs = jobs
 
     def run(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[Any, Any]]:
-        yield from run_in_pool(fn, items, self.jobs)
+        # the fork server prepares the workers for trials once (study.worker_preload)
+        yield from run_in_pool(fn, items, self.jobs, preload=(WORKER_PRELOAD, fn.__module__))
 
 
 class DaskExecutor:
