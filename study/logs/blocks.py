@@ -25,28 +25,31 @@ SEQUENCE_AT, LOG_TIME_AT, PUBLISH_TIME_AT, PAYLOAD_AT = 11, 15, 23, 31
 class Columns:
     """Column layout of a block row for n joints (base frame, SI units).
 
-    t_s | q (n) | dq (n) | tau (n) | x (3) | R (9, row-major) | v (3) | w (3) | f_applied (3) |
-    f_estimated (3) | damping (3) | mass (3) | dci | manipulability | vibration_index |
-    hand_target (3) | sigma | stiffness (9, row-major) | reference (3); then 4 scratch columns
-    for the tool quaternion (x, y, z, w) that `fill_records` computes from R.
+    First the 22 columns of `study.sim.recorder.COLUMNS`, in their order: t_s | x (3) | v (3) |
+    f_applied (3) | f_estimated (3) | dci | manipulability | damping (3) | mass (3) |
+    vibration_index; then q (n) | dq (n) | tau (n) | R (9, row-major) | w (3) | hand_target (3) |
+    sigma | stiffness (9, row-major) | reference (3); then 4 scratch columns for the tool
+    quaternion (x, y, z, w) that `fill_records` computes from R. (The recorder of a streamed
+    trial, `study.logs.stream.StreamingRecorder`, keeps its rows in this layout, so its first 22
+    columns are its time series and its rows go to the writer without a copy per column.)
     """
 
     WIDTHS = (
         ("t_s", 1),
+        ("x", 3),
+        ("v", 3),
+        ("f_applied", 3),
+        ("f_estimated", 3),
+        ("dci", 1),
+        ("manipulability", 1),
+        ("damping", 3),
+        ("mass", 3),
+        ("vibration_index", 1),
         ("q", -1),
         ("dq", -1),
         ("tau", -1),
-        ("x", 3),
         ("R", 9),
-        ("v", 3),
         ("w", 3),
-        ("f_applied", 3),
-        ("f_estimated", 3),
-        ("damping", 3),
-        ("mass", 3),
-        ("dci", 1),
-        ("manipulability", 1),
-        ("vibration_index", 1),
         ("hand_target", 3),
         ("sigma", 1),
         ("stiffness", 9),
@@ -67,6 +70,10 @@ class Columns:
     def index(self, *names: str) -> list[int]:
         """Column indices of the named fields, in order."""
         return [i for name in names for i in range(self.slices[name].start, self.slices[name].stop)]
+
+
+#: Leading columns of a block row that are the recorder's time series (`Columns`).
+SERIES_COLUMNS = 22
 
 
 @njit(cache=True)
@@ -93,32 +100,33 @@ def append_row(
     K: FloatArray,
     reference: FloatArray,
 ) -> None:
-    """Row k of the block from one step's numbers (R and K are (3, 3))."""
+    """Row k of the block (`Columns`) from one step's numbers (R and K are (3, 3))."""
     row = block[k]
     n = q.shape[0]
     row[0] = t
-    for i in range(n):
-        row[1 + i] = q[i]
-        row[1 + n + i] = dq[i]
-        row[1 + 2 * n + i] = tau[i]
-    a = 1 + 3 * n
     for i in range(3):
-        row[a + i] = x[i]
-        row[a + 12 + i] = v[i]
-        row[a + 15 + i] = w[i]
-        row[a + 18 + i] = f[i]
-        row[a + 21 + i] = f_hat[i]
-        row[a + 24 + i] = damping[i]
-        row[a + 27 + i] = mass[i]
-        row[a + 33 + i] = hand[i]
-        row[a + 46 + i] = reference[i]
+        row[1 + i] = x[i]
+        row[4 + i] = v[i]
+        row[7 + i] = f[i]
+        row[10 + i] = f_hat[i]
+        row[15 + i] = damping[i]
+        row[18 + i] = mass[i]
+    row[13] = dci
+    row[14] = manipulability
+    row[21] = vibration
+    for i in range(n):
+        row[22 + i] = q[i]
+        row[22 + n + i] = dq[i]
+        row[22 + 2 * n + i] = tau[i]
+    a = 22 + 3 * n
+    for i in range(3):
+        row[a + 9 + i] = w[i]
+        row[a + 12 + i] = hand[i]
+        row[a + 25 + i] = reference[i]
         for j in range(3):
-            row[a + 3 + 3 * i + j] = R[i, j]
-            row[a + 37 + 3 * i + j] = K[i, j]
-    row[a + 30] = dci
-    row[a + 31] = manipulability
-    row[a + 32] = vibration
-    row[a + 36] = sigma
+            row[a + 3 * i + j] = R[i, j]
+            row[a + 16 + 3 * i + j] = K[i, j]
+    row[a + 15] = sigma
 
 
 @njit(cache=True)

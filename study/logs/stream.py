@@ -9,64 +9,21 @@ process killed mid-trial therefore leaves a file whose complete chunks standard 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
-from numba import njit
 
 from study.control.controller import ControlOutput
+from study.logs.blocks import SERIES_COLUMNS, append_row
 from study.logs.writer import TrialLogWriter
-from study.sim.recorder import COLUMNS, FloatArray, Recorder, _append_row
+from study.sim.recorder import COLUMNS, FloatArray, Recorder
 
-_GROUPS = {
-    "x": ("x_m", "y_m", "z_m"),
-    "v": ("vx_m_s", "vy_m_s", "vz_m_s"),
-    "f_applied": ("fx_n", "fy_n", "fz_n"),
-    "f_estimated": ("fx_hat_n", "fy_hat_n", "fz_hat_n"),
-    "damping": ("dx_ns_per_m", "dy_ns_per_m", "dz_ns_per_m"),
-    "mass": ("mx_kg", "my_kg", "mz_kg"),
-    "dci": ("dci",),
-    "manipulability": ("manipulability",),
-    "vibration_index": ("vibration_index",),
-    "t_s": ("t_s",),
-}
-_INDEX = {name: [COLUMNS.index(c) for c in cols] for name, cols in _GROUPS.items()}
-
+if TYPE_CHECKING:  # the type only (the task layer is not the log's dependency)
+    from study.tasks.task import LogState
 
 _NAN3 = np.full(3, np.nan)
 _NAN33 = np.full((3, 3), np.nan)
-
-
-@njit(cache=True)
-def _store_row(
-    R_log: FloatArray, hand_log: FloatArray, sigma_log: FloatArray, K_log: FloatArray, ref_log: FloatArray,
-    k: int, R: FloatArray, hand: FloatArray, sigma: float, K: FloatArray, ref: FloatArray,
-) -> None:  # fmt: skip
-    """Row k of the tool orientation and the task's log state, in place (one call instead of
-    five numpy slice assignments per step)."""
-    for i in range(3):
-        hand_log[k, i] = hand[i]
-        ref_log[k, i] = ref[i]
-        for j in range(3):
-            R_log[k, i, j] = R[i, j]
-            K_log[k, i, j] = K[i, j]
-    sigma_log[k] = sigma
-
-
-@njit(cache=True)
-def _append_full(
-    data: FloatArray, q_log: FloatArray, dq_log: FloatArray, tau_log: FloatArray, R_log: FloatArray,
-    hand_log: FloatArray, sigma_log: FloatArray, K_log: FloatArray, ref_log: FloatArray, k: int,
-    t_s: float, x: FloatArray, v: FloatArray, f: FloatArray, f_hat: FloatArray, dci: float,
-    manipulability: float, damping: FloatArray, mass: FloatArray, vibration: float,
-    q: FloatArray, dq: FloatArray, tau: FloatArray,
-    R: FloatArray, hand: FloatArray, sigma: float, K: FloatArray, ref: FloatArray,
-) -> None:  # fmt: skip
-    """Row k of the `Recorder` arrays (`_append_row`) and of the orientation and task logs
-    (`_store_row`), in place."""
-    _append_row(data, q_log, dq_log, tau_log, k, t_s, x, v, f, f_hat, dci, manipulability, damping, mass,
-                vibration, q, dq, tau)  # fmt: skip
-    _store_row(R_log, hand_log, sigma_log, K_log, ref_log, k, R, hand, sigma, K, ref)
+_NO_STATE: LogState = (_NAN3, float("nan"), _NAN33, _NAN3)
 
 
 class EventLike(Protocol):
@@ -85,12 +42,20 @@ class EventLike(Protocol):
 class StreamingRecorder(Recorder):
     """A `Recorder` whose rows also stream to ``writer`` every ``flush_steps`` steps.
 
+    The rows are kept in the writer's block layout (``writer.cols``, `study.logs.blocks.Columns`):
+    one kernel call (`append_row`) per step writes the whole row, the first `SERIES_COLUMNS`
+    columns are the `Recorder`'s time series (``data`` is a view of them, so `frame` is
+    `Recorder.frame`), ``q``, ``dq``, ``tau``, ``R``, ... are views of the others, and a flush hands
+    the writer a view of the new rows (`TrialLogWriter.extend_rows`).
+
     Args:
         capacity, n_joints: As `Recorder`.
         writer: The open trial log.
         events: A callable returning the task's events so far (objects with t_s, name, detail).
-        efforts: Log the joint command as effort (False for position references: NaN).
+        efforts: Log the joint command as effort (False for position references: ``tau`` NaN).
         flush_steps: Steps between hand-overs to the writer.
+        rotation: The tool orientation now, (3, 3) (None: NaN).
+        state: The task's log state now (`study.tasks.task.LogState`; None: NaN).
     """
 
     def __init__(
@@ -102,19 +67,28 @@ class StreamingRecorder(Recorder):
         efforts: bool = True,
         flush_steps: int = 250,
         rotation: Callable[[], FloatArray] | None = None,
-        state: Callable[[], Any] | None = None,
+        state: Callable[[], LogState] | None = None,
     ) -> None:
-        super().__init__(capacity, n_joints)
-        self._rotation = rotation
-        self._state = state
-        self.R = np.full((capacity, 3, 3), np.nan)
-        self.hand_target = np.full((capacity, 3), np.nan)
-        self.sigma = np.full(capacity, np.nan)
-        self.stiffness = np.full((capacity, 3, 3), np.nan)
-        self.reference = np.full((capacity, 3), np.nan)
+        # Not `Recorder.__init__`: the same attributes, as views of one array in the writer's layout.
+        cols = writer.cols
+        if cols.n != n_joints or cols.index("t_s", "x", "v", "f_applied", "f_estimated", "dci",
+                                            "manipulability", "damping", "mass",
+                                            "vibration_index") != list(range(len(COLUMNS))):  # fmt: skip
+            raise ValueError("the writer's block layout does not start with the recorder's COLUMNS")
+        self.rows = np.full((capacity, cols.width), np.nan)
+        self.data = self.rows[:, :SERIES_COLUMNS]
+        self.q, self.dq, self.tau = (self.rows[:, cols.slices[name]] for name in ("q", "dq", "tau"))
+        self.R = self.rows[:, cols.slices["R"]].reshape(capacity, 3, 3)
+        self.hand_target = self.rows[:, cols.slices["hand_target"]]
+        self.sigma = self.rows[:, cols.slices["sigma"].start]
+        self.stiffness = self.rows[:, cols.slices["stiffness"]].reshape(capacity, 3, 3)
+        self.reference = self.rows[:, cols.slices["reference"]]
+        self.count = 0
+        self._rotation: Callable[[], FloatArray] = (lambda: _NAN33) if rotation is None else rotation
+        self._state: Callable[[], LogState] = (lambda: _NO_STATE) if state is None else state
+        self._no_effort = None if efforts else np.full(n_joints, np.nan)
         self.writer = writer
         self._events = events
-        self._efforts = efforts
         self._flush_steps = max(int(flush_steps), 1)
         self._done = 0
         self._events_done = 0
@@ -131,23 +105,15 @@ class StreamingRecorder(Recorder):
         dq: FloatArray,
         command: FloatArray,
     ) -> None:
-        """`Recorder.append` and the orientation and task state of the row, in one kernel call
-        (`_append_full`: two calls and the Python between them cost ~3 us per step)."""
+        """`Recorder.append` with the tool orientation and the task's state: one row of
+        ``rows``, one kernel call."""
         k = self.count
-        if k < self.data.shape[0]:
-            R = _NAN33 if self._rotation is None else self._rotation()
-            if self._state is None:
-                hand, sigma, K, ref = _NAN3, np.nan, _NAN33, _NAN3
-            else:
-                s = self._state()
-                hand = _NAN3 if s.hand_target_m is None else s.hand_target_m
-                sigma = float(s.sigma)
-                K = _NAN33 if s.stiffness_n_per_m is None else s.stiffness_n_per_m
-                ref = _NAN3 if s.reference_m is None else s.reference_m
-            _append_full(
-                self.data, self.q, self.dq, self.tau, self.R, self.hand_target, self.sigma, self.stiffness,
-                self.reference, k, t_s, x, v, f_applied, out.force_estimate_n, out.dci, out.manipulability,
-                out.damping_ns_per_m, out.mass_kg, vibration_index, q, dq, command, R, hand, sigma, K, ref,
+        if k < self.rows.shape[0]:
+            hand, sigma, K, ref = self._state()
+            append_row(
+                self.rows, k, t_s, q, dq, command if self._no_effort is None else self._no_effort, x,
+                self._rotation(), v, _NAN3, f_applied, out.force_estimate_n, out.damping_ns_per_m,
+                out.mass_kg, out.dci, out.manipulability, vibration_index, hand, sigma, K, ref,
             )  # fmt: skip
             self.count = k + 1
         if self.count - self._done >= self._flush_steps:
@@ -167,16 +133,5 @@ class StreamingRecorder(Recorder):
         lo = self._done
         if upto <= lo:
             return
-        block = self.data[lo:upto]
-        columns = {name: block[:, idx] if len(idx) > 1 else block[:, idx[0]] for name, idx in _INDEX.items()}
-        columns["q"] = self.q[lo:upto]
-        columns["dq"] = self.dq[lo:upto]
-        columns["tau"] = self.tau[lo:upto] if self._efforts else np.full_like(self.tau[lo:upto], np.nan)
-        columns["R"] = self.R[lo:upto]
-        if self._state is not None:
-            columns["hand_target"] = self.hand_target[lo:upto]
-            columns["sigma"] = self.sigma[lo:upto]
-            columns["stiffness"] = self.stiffness[lo:upto]
-            columns["reference"] = self.reference[lo:upto]
-        self.writer.extend(columns)
+        self.writer.extend_rows(self.rows[lo:upto])
         self._done = upto

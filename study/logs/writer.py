@@ -434,8 +434,14 @@ class TrialLogWriter:
         for name, values in columns.items():
             sl = self.cols.slices[name]
             rows[:, sl] = np.asarray(values, dtype=float).reshape(N, sl.stop - sl.start)
+        self.extend_rows(rows)
+
+    def extend_rows(self, rows: FloatArray) -> None:
+        """Many steps at once as rows of the block's layout (``self.cols``, `Columns`; the
+        quaternion columns are not read), decimated like `append`; copied into the block, so
+        ``rows`` may be a view the caller goes on writing after the call."""
         first = (-self._step) % self.decimation
-        self._step += N
+        self._step += len(rows)
         rows = rows[first :: self.decimation]
         while len(rows):
             take = min(len(rows), self._block_rows - self._k)

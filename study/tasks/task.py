@@ -9,6 +9,7 @@ complete, ...) are kept with their time for the logs.
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -22,17 +23,13 @@ FloatArray = NDArray[np.float64]
 _ZERO = np.zeros(3)
 
 
-@dataclass(frozen=True)
-class LogState:
-    """Per-step task state for the logs (`TrialTask.log_state`)."""
+_NAN3 = np.full(3, np.nan)
+_NAN33 = np.full((3, 3), np.nan)
 
-    hand_target_m: FloatArray | None = None
-    sigma: float = float("nan")
-    stiffness_n_per_m: FloatArray | None = None
-    reference_m: FloatArray | None = None
-
-
-_NO_STATE = LogState()
+LogState = tuple[FloatArray, float, FloatArray, FloatArray]
+"""Per-step task state for the logs (`TrialTask.log_state`): the hand target [m] (3,), sigma,
+the arm stiffness [N/m] (3, 3) and the reference point [m] (3,), NaN where there is none (a plain
+tuple: read every control step, it is built without a dataclass's constructor)."""
 
 
 @dataclass(frozen=True)
@@ -77,12 +74,14 @@ class TrialTask(ABC):
     def log_state(self) -> LogState:
         """What the logs show of the task now: the subject's hand target, co-contraction and arm
         stiffness (from ``self.subject``, a `study.subjects.Subject`, when the task has one), and
-        the reference point on the path (`reference_point`); None / nan where there is none."""
+        the reference point on the path (`reference_point`); NaN where there is none. The arrays
+        are the subject's and the task's own (the caller copies them at once)."""
         subject = getattr(self, "subject", None)
         reference = self.reference_point()
+        ref = _NAN3 if reference is None else reference
         if subject is None or not hasattr(subject, "target"):
-            return _NO_STATE if reference is None else LogState(reference_m=reference)
-        return LogState(subject.target, float(subject.sigma), subject.K, reference)
+            return _NAN3, math.nan, _NAN33, ref
+        return subject.target, subject.sigma, subject.K, ref
 
     def reference_point(self) -> FloatArray | None:
         """The reference point on the task's path now (None: the task has no path)."""
