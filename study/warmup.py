@@ -128,11 +128,14 @@ WRITING_SUBJECT = (
 )
 """The synthetic subject on the writing task (10 s, most of it `subject_step`)."""
 
-APPEND_FULL_ARGS = "f2 f2 f2 f2 f3 f2 f1 f3 f2 i f f1 f1 f1 f1 f f f1 f1 f f1 f1 f1 f2 f1 f f2 f1"
+APPEND_ROW_ARGS = "f2 i f f1 f1 f1 f1 f2 f1 f1 f1 f1 f1 f1 f f f f1 f f2 f1"
 
 EVERY_TRIAL = (
-    *_hints("study.logs.blocks", ("fill_records", "f2 i i i u1 i1 i1 i1 i1 i1 u2")),
-    *_hints("study.logs.stream", ("_append_full", APPEND_FULL_ARGS)),
+    *_hints(
+        "study.logs.blocks",
+        ("fill_records", "f2 i i i u1 i1 i1 i1 i1 i1 u2"),
+        ("append_row", APPEND_ROW_ARGS),
+    ),
     *_hints("study.control.safety", ("_check_kernel", "f1 f1 f1 f1 f1 f1 f1 f1 f1 f2 f3 f3 f1 f")),
     *_hints("study.control.safety", ("_sos_step", "f2 f3 f1")),
     *_hints("study.logs.writer", ("_place_records", "u1 u2 i1 u2 i1 u2 i1")),
