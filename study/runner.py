@@ -289,14 +289,13 @@ def run_trial(spec: TrialSpec, log_path: Path | None = None) -> TrialOutput:
         "robot": spec.protocol.robot.name,
         "seed": spec.protocol.meta.seed,
     }
-    no_events = pd.DataFrame(columns=["t_s", "name", "detail"])
     try:
         rng = np.random.default_rng(spec.seed_sequence)
         plant, controller = build_plant_and_controller(spec, rng)
         task = build_task(spec, plant, rng)
     except (ValueError, RuntimeError) as exc:
         row.update(status="failed", reason=f"{type(exc).__name__}: {exc}", controller="")
-        return TrialOutput(_complete(row), pd.DataFrame(), no_events)
+        return TrialOutput(_complete(row), pd.DataFrame(), pd.DataFrame(columns=["t_s", "name", "detail"]))
     duration = spec.protocol.meta.duration_s
     capacity = int(round(duration / plant.control_dt_s)) + 1
     monitor = _monitor(spec, plant)

@@ -15,7 +15,7 @@ import pandas as pd
 from study.protocols.errors import FieldError
 from study.protocols.schema import ForceSpec
 from study.sim.sources import ConstantForce
-from study.tasks.metrics import FORCE, VEL, work_done
+from study.tasks.metrics import FORCE, VEL, columns, work_done
 from study.tasks.registry import TaskKind, register
 from study.tasks.task import FloatArray, TrialTask
 
@@ -50,8 +50,8 @@ class ForceStepTask(TrialTask):
     def metrics(self, frame: pd.DataFrame) -> dict[str, float]:
         if frame.empty:
             return {}
-        f = frame[FORCE].to_numpy()
-        v = frame[VEL].to_numpy()
+        f = columns(frame, FORCE)
+        v = columns(frame, VEL)
         fn = np.linalg.norm(f, axis=1)
         tail = np.linalg.norm(v[-max(len(v) // 10, 1) :], axis=1)
         dt = float(np.median(np.diff(frame["t_s"]))) if len(frame) > 1 else 0.0

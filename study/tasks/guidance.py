@@ -48,7 +48,7 @@ from study.subjects.params import SubjectParams
 from study.subjects.path import Path, PolylinePath
 from study.subjects.subject import HandMode, Subject
 from study.subjects.visual_gain import GuidedAxis, adapted_visual_gain
-from study.tasks.metrics import TaskMetrics, path_metrics
+from study.tasks.metrics import VEL, TaskMetrics, columns, path_metrics
 from study.tasks.path import Piece, PlanarPath
 from study.tasks.registry import TaskKind, register
 from study.tasks.task import TrialTask
@@ -207,14 +207,14 @@ class GuidanceTask(TrialTask):
         out: dict[str, float] = dict(
             path_metrics(frame, self.samples[:, :2], 0.0, self.event_time("complete")).as_dict()
         )
-        xy = frame[["x_m", "y_m"]].to_numpy()
+        xy = columns(frame, ["x_m", "y_m"])
         for name in TABLE2_POSITIONS_M:
             out[f"closest_{name}_m"] = float(np.min(np.linalg.norm(xy - point(name)[:2], axis=1)))
-        f = frame[["fx_n", "fy_n"]].to_numpy()
+        f = columns(frame, ["fx_n", "fy_n"])
         out["max_fx_n"] = float(np.abs(f[:, 0]).max())
         out["max_fy_n"] = float(np.abs(f[:, 1]).max())
         out["max_speed_m_s"] = float(
-            np.linalg.norm(frame[["vx_m_s", "vy_m_s", "vz_m_s"]].to_numpy(), axis=1).max()
+            np.linalg.norm(columns(frame, VEL), axis=1).max()
         )
         out["visual_gain_per_s"] = self.subject.params.visual_gain_per_s
         return out

@@ -243,10 +243,12 @@ def _segment(frame: pd.DataFrame, t_start: float, t_end: float) -> pd.DataFrame:
     return frame[(t >= t_start) & (t <= t_end)]
 
 
-def _columns(frame: pd.DataFrame, names: list[str], rows: NDArray[np.bool_]) -> FloatArray:
-    """The rows ``rows`` of the float columns ``names``, (k, len(names)): column by column (a
-    frame's row mask and list selection copy every column, ~10 ms per writing trial)."""
-    return np.column_stack([frame[c].to_numpy(dtype=float)[rows] for c in names])
+def columns(frame: pd.DataFrame, names: list[str], rows: NDArray[np.bool_] | None = None) -> FloatArray:
+    """The float columns ``names`` of ``frame`` (their rows ``rows``), (k, len(names)), read column
+    by column: pandas 3 builds an index of the names for a list selection (~0.4 ms for three
+    columns, against ~0.05 ms), and a row mask copies every column of the frame."""
+    picked = [frame[c].to_numpy(dtype=float) for c in names]
+    return np.column_stack(picked if rows is None else [c[rows] for c in picked])
 
 
 def path_metrics(
@@ -275,12 +277,12 @@ def path_metrics(
     t = frame["t_s"].to_numpy()
     end = t_complete_s if math.isfinite(t_complete_s) else float(t[-1])
     rows = (t >= t_pen_down_s) & (t <= end)
-    xy = _columns(frame, ["x_m", "y_m"], rows)
+    xy = columns(frame, ["x_m", "y_m"], rows)
     down = None if pen_down is None else np.asarray(pen_down, dtype=bool)[rows]
     l_e = polyline_length(xy, down)
     inked = np.ones(len(xy), dtype=bool) if down is None else down
-    f = _columns(frame, FORCE, rows)
-    v = _columns(frame, VEL, rows)
+    f = columns(frame, FORCE, rows)
+    v = columns(frame, VEL, rows)
     fn = np.linalg.norm(f, axis=1) if len(f) else np.zeros(1)
     dt = float(np.median(np.diff(t))) if len(frame) > 1 else 0.0
     speed = np.linalg.norm(v, axis=1) if len(v) else np.zeros(1)
