@@ -165,3 +165,42 @@ def test_the_collection_probe_sees_the_collections_of_a_plain_import() -> None:
     """The check above can fail: importing the runner with the collector on runs collections."""
     got = _collections_while("import study.runner")
     assert isinstance(got["collections"], int) and got["collections"] > 0 and got["frozen"] == 0, got
+
+
+DESIGN_MACHINERY = (
+    "study.stability.tables", "study.stability.circle", "study.stability.criterion",
+    "study.stability.flexibility", "study.stability.loop", "study.stability.delay",
+    "study.stability.checkpoint",
+)  # fmt: skip
+SUBJECT_MODEL = (
+    "study.subjects.subject", "study.subjects.guidance", "study.subjects.path",
+    "study.subjects.path_table", "study.subjects.trajectories", "study.subjects.spring_intent",
+)  # fmt: skip
+
+
+def _run_then_loaded(protocol: str, out: Path, modules: tuple[str, ...], *overrides: str) -> set[str]:
+    """The ``modules`` loaded after `study run` of ``protocol`` with ``overrides`` (one process)."""
+    args = ["run", str(PROTOCOLS / protocol), "--out", str(out)]
+    for item in ("protocol.duration_s=0.3", "protocol.repetitions=1", *overrides):
+        args += ["--set", item]
+    code = (
+        "from study.cli import app\nsys.argv[0] = 'study'\n"
+        f"try:\n    app({args!r})\nexcept SystemExit as e:\n    assert e.code in (0, None), e.code\n"
+    )
+    return _loaded_after(code, modules)
+
+
+def test_a_force_step_run_imports_no_design_machinery_and_no_subject_model(tmp_path: Path) -> None:
+    """A force-step trial has no synthetic subject and no stability design: `study run` of it
+    imports neither (issue 13: every module costs its compilation at each start)."""
+    assert _run_then_loaded("force-step.toml", tmp_path / "out", DESIGN_MACHINERY + SUBJECT_MODEL) == set()
+    assert (tmp_path / "out" / "results.csv").is_file()
+
+
+def test_the_run_probe_sees_the_design_and_the_subjects_of_a_guidance_run(tmp_path: Path) -> None:
+    """The check above can fail: a linear-guidance run (damping from the design, a synthetic
+    subject) imports both."""
+    loaded = _run_then_loaded(
+        "linear-guidance.toml", tmp_path / "out", DESIGN_MACHINERY + SUBJECT_MODEL, "subjects.n=1"
+    )
+    assert {"study.stability.tables", "study.stability.circle", "study.subjects.subject"} <= loaded

@@ -519,7 +519,11 @@ class WritingSpec:
     friction: float = param("Coulomb friction of the marker on the paper", 0.2, ge=0.0)
 
     def check(self) -> None:
-        """The path program parses."""
+        """The path program parses. ``"default"`` (the writing figure, `parse_program`'s first
+        case) is not parsed: every protocol checks its [writing] table, and a protocol of another
+        task (whose table is the default) then imports no path geometry (issue 13)."""
+        if self.path.strip() == "default":
+            return
         from study.tasks.program import parse_program
 
         try:

@@ -12,7 +12,7 @@ admittance damping of the circle criterion (`study.stability.circle.min_damping`
 * the reaction delay tau: the subjects' longest involuntary delay;
 * the posture: ``controller.design_posture``, or the 001 Table 2 posture ``robot.q0_deg`` is.
 
-The design setting the protocols use (`DESIGN_SETTINGS`): the rigid-equivalent robot (G of 001
+The design setting the protocols use (`design_settings`): the rigid-equivalent robot (G of 001
 Fig. 5, no M_r, K_r) with the first-order Pade delay of the seed. Measured (docs/acceptance.md,
 "Disturbance and the design"): with the flexible Smart Six the minimum at 25-50 kg is set by the
 robot's two-mass mode near 740 rad/s and depends on omega_r tau modulo 2 pi (scripted subject at
@@ -35,19 +35,22 @@ with the human arm on the handle (`design_tasks`: the kinds declared with ``stab
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
 
 from study.protocols.schema import Condition, ControllerSpec, Protocol
 from study.stability.errors import StabilityDesignError
-from study.stability.tables import DesignSettings, GainRow, posture_min_damping
 from study.subjects.params import SubjectParams
 from study.tasks import registry
+
+if TYPE_CHECKING:  # the design machinery is imported when a protocol is checked (issue 13)
+    from study.stability.tables import DesignSettings, GainRow
 
 DESIGN_ROBOTS = ("smartsix",)
 """Robots the design of 001 applies to (M_r, K_r and the postures of 001 Table 2)."""
@@ -55,11 +58,22 @@ DESIGN_KIND = "admittance"
 """The controller the design is for: the admittance filter 1 / (M s^2 + D s) of 001 Section 4."""
 DESIGN_AXES = ("x", "y")
 """Axes of the design (001 Section 4, Table 6)."""
-DESIGN_SETTINGS = DesignSettings(delay="pade1", flexible=False)
-"""The protocols' design setting: rigid-equivalent robot, Pade-1 delay (see the module docstring);
-``delay_s`` is replaced by the subjects' longest delay."""
 POSTURE_TOLERANCE_DEG = 0.01
 """robot.q0_deg matches a Table 2 posture when every joint is within this [deg]."""
+
+
+@functools.cache
+def design_settings() -> DesignSettings:
+    """The protocols' design setting: rigid-equivalent robot, Pade-1 delay (see the module
+    docstring); ``delay_s`` is replaced by the subjects' longest delay.
+
+    A function, not a constant, so that importing this module (every `study run` does, for
+    `guard`) does not import `study.stability.tables` and the design machinery under it (circle
+    criterion, robot flexibility, delay models: ~40 ms of each start, issue 13); they are
+    imported when a protocol the design covers is checked."""
+    from study.stability.tables import DesignSettings
+
+    return DesignSettings(delay="pade1", flexible=False)
 
 
 class DesignNotApplicableError(StabilityDesignError):
@@ -241,6 +255,8 @@ def _minimum(
     settings: DesignSettings,
 ) -> tuple[GainRow, float]:
     """(design row, delay) for one axis: tau = the subjects' longest involuntary delay."""
+    from study.stability.tables import posture_min_damping
+
     tau = max(p.stiffness_delay_model("par").tau_s for p in subjects)
     if settings.flexible and settings.delay_min_s is not None:
         raise StabilityDesignError("delay ranges are set by the subjects here", key="delay_min_s")
@@ -254,9 +270,11 @@ def check_condition(
     protocol: Protocol,
     condition: Condition,
     subjects: Sequence[SubjectParams] | None,
-    settings: DesignSettings = DESIGN_SETTINGS,
+    settings: DesignSettings | None = None,
 ) -> ConditionCheck:
-    """The design check of one condition (its damping resolved when it is a fraction)."""
+    """The design check of one condition (its damping resolved when it is a fraction);
+    ``settings`` None: `design_settings`."""
+    settings = design_settings() if settings is None else settings
     spec = condition.controller
     posture = design_posture(protocol, condition)
     people = design_subjects(subjects)
@@ -301,9 +319,10 @@ def check_condition(
 def check_protocol(
     protocol: Protocol,
     subjects: Sequence[SubjectParams] | None,
-    settings: DesignSettings = DESIGN_SETTINGS,
+    settings: DesignSettings | None = None,
 ) -> list[ConditionCheck]:
-    """The design check of every condition (raises `DesignNotApplicableError` if not covered)."""
+    """The design check of every condition (raises `DesignNotApplicableError` if not covered);
+    ``settings`` None: `design_settings`."""
     check_applicable(protocol)
     return [check_condition(protocol, c, subjects, settings) for c in protocol.conditions]
 
@@ -370,9 +389,11 @@ def resolve_design(protocol: Protocol, subjects: Sequence[SubjectParams] | None)
 
 
 def design_record(
-    checks: Sequence[ConditionCheck], settings: DesignSettings = DESIGN_SETTINGS
+    checks: Sequence[ConditionCheck], settings: DesignSettings | None = None
 ) -> dict[str, Any]:
-    """The checks and the design setting as a JSON-ready record (manifest, study folder)."""
+    """The checks and the design setting (None: `design_settings`) as a JSON-ready record
+    (manifest, study folder)."""
+    settings = design_settings() if settings is None else settings
     return {
         "settings": {"delay": settings.delay, "flexible": settings.flexible, "delay_s": "subjects' longest"},
         "conditions": [c.as_dict() for c in checks],
