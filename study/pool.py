@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
-import multiprocessing
 import os
 import signal
 import sys
@@ -29,11 +28,13 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Generator, Iterable, Iterator
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
+from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # multiprocessing and the process pool are imported when a pool starts (issue 13)
+    from concurrent.futures import ProcessPoolExecutor
 
 PR_SET_PDEATHSIG = 1
 """``prctl`` option of Linux: the signal a process receives when its parent thread exits."""
@@ -122,6 +123,9 @@ def new_pool(
     """``jobs`` workers forked by a fork server that imported ``preload`` once; they die with this
     process, hold none of its file descriptors and ignore SIGINT; each runs ``warm`` (picklable)
     before its first item."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1, got {jobs}")
     ctx = multiprocessing.get_context("forkserver")
@@ -163,9 +167,11 @@ def run_in_pool(
     each item as it is handed out. An exception raised by ``fn`` is re-raised here; the death of
     a worker is not: each item it took with it yields a `Retrying` notice, is run once more,
     alone, and gives its result or `WorkerDied`. The module that defines ``fn`` is imported
-    once, by the fork server. Each worker runs ``warm`` (if given) before its first item.
+    once, by the fork server, and so are the modules ``warm`` names in a ``preload`` attribute
+    (`study.warmup.PoolWarmUp`). Each worker runs ``warm`` (if given) before its first item.
     """
     preload = (fn.__module__,) if getattr(fn, "__module__", "__main__") != "__main__" else ()
+    preload = (*preload, *getattr(warm, "preload", ()))
     it = iter(items)
     retry: deque[Any] = deque()
     flying: dict[Future[Any], tuple[Any, bool]] = {}  # future -> (item, is a retry)
@@ -213,6 +219,8 @@ def _collect(
     finished: Iterable[Future[Any]], flying: dict[Future[Any], tuple[Any, bool]], retry: deque[Any]
 ) -> Generator[tuple[Any, Any], None, bool]:
     """Yield the results of ``finished``; queue items whose worker died. Returns: a worker died."""
+    from concurrent.futures.process import BrokenProcessPool  # loaded with the pool (new_pool)
+
     broken = False
     for fut in finished:
         item, was_retry = flying.pop(fut)

@@ -29,8 +29,9 @@ import os
 import sys
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
-from functools import partial
 from typing import TYPE_CHECKING, Any
+
+from study.tasks import registry
 
 if TYPE_CHECKING:
     from study.trial_spec import TrialSpec
@@ -266,9 +267,32 @@ def warm_up(kernels: Iterable[KernelHint]) -> list[KernelHint]:
     return skipped
 
 
-def pool_warm_up(specs: Iterable[TrialSpec]) -> Callable[[], object]:
-    """What each pool worker of a run of ``specs`` runs before its first trial (picklable)."""
-    return partial(warm_up, hints(specs))
+@dataclass(frozen=True)
+class PoolWarmUp:
+    """What each pool worker of a run runs before its first trial (picklable): `warm_up` of
+    ``kernels``; and ``preload``, the modules the pool's fork server imports once for all its
+    workers (`study.pool.run_in_pool`).
+
+    ``preload`` names the trials' task modules and the modules of the hinted kernels (the
+    controller, the subject model, the log writer): `study.runner` imports them only when a
+    trial needs them (issue 13: a `study run` imports what its trials run), so the fork server,
+    which imports the runner, would otherwise leave each worker to import them again.
+    """
+
+    kernels: tuple[KernelHint, ...]
+    preload: tuple[str, ...] = ()
+
+    def __call__(self) -> list[KernelHint]:
+        return warm_up(self.kernels)
+
+
+def pool_warm_up(specs: Iterable[TrialSpec]) -> PoolWarmUp:
+    """What each pool worker of a run of ``specs`` runs before its first trial, and what its fork
+    server preloads (`PoolWarmUp`)."""
+    specs = list(specs)
+    kernels = hints(specs)
+    tasks = [registry.BUILTIN[t] for t in (s.protocol.meta.task for s in specs) if t in registry.BUILTIN]
+    return PoolWarmUp(kernels, tuple(dict.fromkeys([*tasks, *(h.module for h in kernels)])))
 
 
 __all__ = [
@@ -277,6 +301,7 @@ __all__ = [
     "IMPEDANCE_PARTS",
     "HINT_GROUPS",
     "KernelHint",
+    "PoolWarmUp",
     "compile_once",
     "hints",
     "in_cache",

@@ -106,3 +106,25 @@ def test_each_worker_runs_the_warm_up_before_its_first_item(tmp_path: Path) -> N
     assert len(got) == 4 and all(warm for _, (_, warm) in got)
     # each worker that ran an item warmed itself (one worker may take all four instant items)
     assert {str(pid) for _, (pid, _) in got} <= {p.name for p in tmp_path.iterdir()}
+
+
+def _loaded_in_worker(module: str) -> bool:
+    """Picklable task: whether ``module`` is in the worker's sys.modules."""
+    return module in sys.modules
+
+
+@pytest.mark.parametrize("preload", [("colorsys",), ()])
+def test_the_fork_server_preloads_the_modules_the_warm_up_names(preload: tuple[str, ...]) -> None:
+    """`study.warmup.PoolWarmUp.preload` is imported by the fork server, so every worker has it
+    (without it, the probe: the worker has not). In a fresh interpreter: a process starts one
+    fork server, with the preload of its first pool."""
+    import subprocess
+
+    code = (
+        f"import sys\nsys.path.insert(0, {str(Path(__file__).parent)!r})\n"
+        "from test_pool import _loaded_in_worker\nfrom study.pool import run_in_pool\n"
+        f"from study.warmup import PoolWarmUp\nwarm = PoolWarmUp((), {preload!r})\n"
+        "print(list(run_in_pool(_loaded_in_worker, ['colorsys'], jobs=1, warm=warm)))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip().splitlines()[-1] == repr([("colorsys", bool(preload))])

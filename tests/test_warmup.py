@@ -170,3 +170,15 @@ def test_the_hinted_parts_of_the_control_step_are_the_kernels_and_signatures_it_
     seen = json.loads(out.stdout.splitlines()[-1])
     for hint in warmup.IMPEDANCE_PARTS:
         assert str(hint.arg_types()) in seen[f"{hint.module}.{hint.name}"], hint
+
+
+def test_the_pool_warm_up_preloads_the_task_and_the_kernels_modules() -> None:
+    """What `study.runner` no longer imports itself (issue 13): the fork server imports it once
+    for every worker (`study.pool.run_in_pool`)."""
+    writing = warmup.pool_warm_up(_demo_specs())
+    force = warmup.pool_warm_up(_demo_specs("force-step"))
+    assert writing.kernels == warmup.hints(_demo_specs())
+    needed = {"study.tasks.writing", "study.subjects.subject", "study.control.impedance"}
+    assert needed <= set(writing.preload)
+    assert "study.tasks.force_step" in force.preload and "study.subjects.subject" not in force.preload
+    assert len(writing.preload) == len(set(writing.preload))
