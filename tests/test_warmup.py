@@ -232,3 +232,15 @@ def test_loading_ahead_loads_a_cached_kernel_and_compiles_none(tmp_path: Path) -
 
     assert run("compile") == [0, 0]  # not in the cache: left alone (then compiled, so cached)
     assert run("load") == [1, 1]  # in the cache: loaded, in a fresh process
+
+
+def test_the_pool_warm_up_preloads_the_task_and_the_kernels_modules() -> None:
+    """What `study.runner` no longer imports itself (issue 13): the fork server imports it once
+    for every worker (`study.pool.run_in_pool`)."""
+    writing = warmup.pool_warm_up(_demo_specs())
+    force = warmup.pool_warm_up(_demo_specs("force-step"))
+    assert writing.kernels == warmup.hints(_demo_specs())
+    needed = {"study.tasks.writing", "study.subjects.subject", "study.control.impedance"}
+    assert needed <= set(writing.preload)
+    assert "study.tasks.force_step" in force.preload and "study.subjects.subject" not in force.preload
+    assert len(writing.preload) == len(set(writing.preload))
