@@ -123,32 +123,24 @@ def _load_run_libraries() -> None:
     import_run_libraries()
 
 
-def _start_trial_pool(jobs: int, protocol: Path, overrides: list[str]) -> None:
-    """With ``jobs`` > 1 and a protocol of more than one trial, start the trial pool's fork
-    server before this process imports its own libraries: it imports them and loads the cached
-    kernels for its workers meanwhile, on the other core (`study.worker_preload`; issue 13: a
-    study's start). A protocol that does not load is left to the run to report (no fork server);
-    one whose run fails before its trials leaves the fork server to exit with this process."""
-    if jobs > 1 and _trials_at_most(protocol, overrides) > 1:
+def _start_trial_pool(jobs: int) -> None:
+    """With ``jobs`` > 1, start the trial pool's fork server before this process imports its own
+    libraries and loads the protocol: it imports them and loads the cached kernels for its
+    workers meanwhile, on the other core (`study.worker_preload`; issue 13: a study's start). A
+    run found to have a single trial stops it (`_stop_trial_pool`); one that fails before its
+    trials leaves it to exit with this process."""
+    if jobs > 1:
         from study.pool import start_fork_server
         from study.warmup import TRIAL_POOL_PRELOAD
 
         start_fork_server(TRIAL_POOL_PRELOAD)
 
 
-def _trials_at_most(protocol: Path, overrides: list[str]) -> int:
-    """An upper bound of the protocol's trials (`study.runner.trials`: subjects x conditions x
-    (training + measured repetitions); a cohort file not found still counts its subjects), read
-    without the run's libraries; 0 if the protocol does not load."""
-    from study.protocols import load_protocol
+def _stop_trial_pool() -> None:
+    """Stop the fork server `_start_trial_pool` started, if any (a run of one trial runs it here)."""
+    from study.pool import stop_fork_server
 
-    try:
-        proto = load_protocol(protocol, overrides)
-    except Exception:  # noqa: BLE001 - the run reports it, with its own message
-        return 0
-    s = proto.subjects
-    people = s.n if s.source == "cohort" and s.cohort else 1
-    return people * len(proto.conditions) * (s.training_repetitions + proto.meta.repetitions)
+    stop_fork_server()
 
 
 def _fail(message: str, code: int = 2) -> None:
@@ -189,8 +181,7 @@ def run(
         _load_run_libraries()
         _run_study(protocol, jobs, executor, scheduler)
         return
-    given = [*(set_ or []), *_cohort_overrides(cohort)]
-    _start_trial_pool(jobs, protocol, given)
+    _start_trial_pool(jobs)
     _load_run_libraries()
     table = _run(protocol, out, list(set_ or []), jobs, seed, cohort, rerun)
     typer.echo(f"wrote {out}/results.csv ({len(table)} trials) and {out}/trials/")
@@ -213,11 +204,6 @@ def _refuse_shadowed(proto: Protocol, overrides: list[str]) -> None:
 
     if ignored := shadowed(proto, overrides):
         _fail(shadow_message(proto, ignored))
-
-
-def _cohort_overrides(cohort: Path | None) -> list[str]:
-    """The ``--set`` values of ``--cohort FILE``."""
-    return [] if cohort is None else ["subjects.source=cohort", f"subjects.cohort={cohort}"]
 
 
 def _run(
@@ -243,13 +229,15 @@ def _run(
     if cohort is not None:
         if not cohort.is_file():
             _fail(f"cohort file not found: {cohort} (--cohort)")
-        overrides += _cohort_overrides(cohort)
+        overrides += ["subjects.source=cohort", f"subjects.cohort={cohort}"]
     try:
         proto = load_protocol(protocol, overrides)
         total = len(list(trials(proto, sample_subjects(proto, resolve_cohort(proto, cohort)))))
     except (ProtocolError, RunError, SubjectError) as exc:
         _fail(str(exc))
         raise  # unreachable: _fail exits
+    if total < 2:  # run here, without a pool (study.runner.run_protocol)
+        _stop_trial_pool()
     _refuse_shadowed(proto, overrides)
     shown = RunProgress(proto.meta.name, sys.stderr)
     with stop_signals():
@@ -313,8 +301,7 @@ def demo(
     jobs: Annotated[int, typer.Option("--jobs", min=1, help="Parallel worker processes")] = 2,
 ) -> None:
     """Main job on the defaults: a small writing study (3 subjects x var, hconst, lconst)."""
-    _start_trial_pool(jobs, Path(__file__).resolve().parent.parent / "protocols" / "writing-task.toml",
-                      list(DEMO_OVERRIDES))  # fmt: skip
+    _start_trial_pool(jobs)
     _load_run_libraries()
     import shutil
 

@@ -144,6 +144,21 @@ def _fork_server(preload: tuple[str, ...]) -> Any:
     return ctx
 
 
+def stop_fork_server() -> None:
+    """Stop this process's fork server, if it has one, at once (SIGKILL: it may be importing its
+    preload still; it has forked no worker that is in use). Uses `multiprocessing.forkserver`'s
+    own stop, which its tests use (no public one)."""
+    from multiprocessing import forkserver
+
+    server = forkserver._forkserver  # type: ignore[attr-defined]
+    pid = getattr(server, "_forkserver_pid", None)
+    if pid is None:
+        return
+    with contextlib.suppress(ProcessLookupError):
+        os.kill(pid, signal.SIGKILL)
+    server._stop()  # type: ignore[attr-defined]
+
+
 def start_fork_server(preload: tuple[str, ...]) -> None:
     """Start the fork server now, importing ``preload``, while this process goes on (a run's
     own imports and the fork server's then share the two cores; issue 13). The pools created
@@ -271,6 +286,7 @@ __all__ = [
     "pid_alive",
     "run_in_pool",
     "start_fork_server",
+    "stop_fork_server",
     "stop_pool",
     "worker_pids",
 ]

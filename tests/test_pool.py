@@ -128,3 +128,26 @@ def test_the_fork_server_preloads_the_modules_the_warm_up_names(preload: tuple[s
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip().splitlines()[-1] == repr([("colorsys", bool(preload))])
+
+
+STOP_EARLY = """
+import json, os
+from multiprocessing import forkserver
+from study.pool import run_in_pool, start_fork_server, stop_fork_server
+start_fork_server(("study.runner",))  # a slow preload: stopped while it imports
+pid = forkserver._forkserver._forkserver_pid
+stop_fork_server()
+stop_fork_server()  # nothing left to stop
+gone = not os.path.exists(f"/proc/{pid}")
+print(json.dumps([pid is not None, gone, sorted(r for _, r in run_in_pool(abs, [-1, -2], jobs=2))]))
+"""
+
+
+def test_a_fork_server_started_early_is_stopped_at_once_and_a_later_pool_starts_its_own() -> None:
+    # `study run --jobs 2` of a single trial stops the fork server it started (study.cli)
+    import json
+    import subprocess
+
+    command = [sys.executable, "-c", STOP_EARLY]
+    out = subprocess.run(command, capture_output=True, text=True, timeout=120, check=True)
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == [True, True, [1, 2]]
