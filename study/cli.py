@@ -131,7 +131,7 @@ def _start_trial_pool(jobs: int) -> None:
     trials leaves it to exit with this process."""
     if jobs > 1:
         from study.pool import start_fork_server
-        from study.warmup import TRIAL_POOL_PRELOAD
+        from study.run_libraries import TRIAL_POOL_PRELOAD
 
         start_fork_server(TRIAL_POOL_PRELOAD)
 

@@ -20,6 +20,15 @@ from __future__ import annotations
 import gc
 import sys
 
+WORKER_PRELOAD = "study.worker_preload"
+"""The module whose import, by the fork server of a pool of trials, prepares its workers."""
+
+TRIAL_POOL_PRELOAD = (WORKER_PRELOAD, "study.runner")
+"""What the fork server of a run's trial pool imports (after `study.pool_guard`): the workers'
+preparation (`study.worker_preload`), then the module of the trial function
+(`study.runner._run_and_save`). Here, in a module that imports nothing, for `study.cli` to start
+that fork server before anything else."""
+
 
 def import_run_libraries() -> None:
     """Import `study.runner` and numba's registries with the collector paused, then `gc.freeze`.
@@ -40,4 +49,4 @@ def import_run_libraries() -> None:
             gc.enable()
 
 
-__all__ = ["import_run_libraries"]
+__all__ = ["TRIAL_POOL_PRELOAD", "WORKER_PRELOAD", "import_run_libraries"]

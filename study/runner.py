@@ -53,6 +53,7 @@ from study.robots.description import RobotDescription
 from study.robots.hardware import HardwareEffects
 from study.robots.model import ControlModel
 from study.robots.plant import Plant, TorquePlant
+from study.run_libraries import TRIAL_POOL_PRELOAD
 from study.sim.engine import LoopResult, run_loop
 from study.sim.recorder import Recorder
 from study.stability.check import ConditionCheck, design_record, design_table, guard, resolve_design
@@ -61,7 +62,7 @@ from study.subjects.cohort import load_cohort, sample_cohort, subjects_table
 from study.subjects.params import SubjectParams
 from study.tasks.registry import build_task as build_task  # re-exported: the task of a trial
 from study.trial_spec import TrialSpec as TrialSpec  # re-exported (it lived here)
-from study.warmup import TRIAL_POOL_PRELOAD, pool_warm_up
+from study.warmup import pool_warm_up
 
 #: Columns of results.csv, in order (task-specific metrics follow them).
 RESULT_COLUMNS = (

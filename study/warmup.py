@@ -289,15 +289,6 @@ def load_cached(kernels: Iterable[KernelHint] | None = None) -> list[KernelHint]
     return [h for h in cached if h not in held]
 
 
-WORKER_PRELOAD = "study.worker_preload"
-"""The module whose import, by the fork server of a pool of trials, prepares its workers."""
-
-TRIAL_POOL_PRELOAD = (WORKER_PRELOAD, "study.runner")
-"""What the fork server of a run's trial pool imports (after `study.pool_guard`): the workers'
-preparation (`study.worker_preload`), then the module of the trial function
-(`study.runner._run_and_save`)."""
-
-
 @dataclass(frozen=True)
 class PoolWarmUp:
     """What each pool worker of a run runs before its first trial (picklable): `warm_up` of
@@ -333,8 +324,6 @@ __all__ = [
     "HINT_GROUPS",
     "KernelHint",
     "PoolWarmUp",
-    "TRIAL_POOL_PRELOAD",
-    "WORKER_PRELOAD",
     "compile_once",
     "hints",
     "in_cache",

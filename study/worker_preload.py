@@ -1,4 +1,4 @@
-"""Imported by the fork server of a run's trial pool (`study.warmup.TRIAL_POOL_PRELOAD`): what
+"""Imported by the fork server of a run's trial pool (`study.run_libraries.TRIAL_POOL_PRELOAD`): what
 every worker would otherwise do itself before its first trial, done once before the workers are
 forked, so that each starts with it in memory (issue 13: a study's start).
 

@@ -27,6 +27,14 @@ def test_importing_the_cli_imports_no_heavy_library() -> None:
     assert _loaded_after("import study.cli") == set()
 
 
+def test_what_starts_the_trial_pool_first_imports_none_of_the_run_libraries() -> None:
+    """`study run --jobs N` starts its fork server before its own imports (study.cli
+    `_start_trial_pool`): what that takes must not import them itself (`study.warmup` would)."""
+    run = ("numpy", "numba", "mujoco", "pinocchio", "pandas")
+    assert _loaded_after("import study.cli, study.pool, study.run_libraries", run) == set()
+    assert {"numba", "mujoco"} <= _loaded_after("import study.warmup", run)  # the probe can see them
+
+
 def test_the_probe_sees_a_heavy_import() -> None:
     """The check above can fail: a sub-command's module imported eagerly is seen."""
     assert "pandas" in _loaded_after("import study.cli\nimport study.identify_cli")

@@ -187,7 +187,8 @@ import probe
 from study import warmup
 from study.pool import run_in_pool
 warmup.KernelHint("study.robots.plant", "_finite", "f1 f1").compile()  # in the cache
-preload = warmup.TRIAL_POOL_PRELOAD if sys.argv[1] == "trial" else None
+from study.run_libraries import TRIAL_POOL_PRELOAD
+preload = TRIAL_POOL_PRELOAD if sys.argv[1] == "trial" else None
 print(json.dumps([r for _, r in run_in_pool(probe.state, [0, 1], jobs=2, preload=preload)]))
 """
 

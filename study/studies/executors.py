@@ -14,7 +14,7 @@ from collections.abc import Callable, Iterable, Iterator
 from typing import Any, Protocol
 
 from study.pool import run_in_pool
-from study.warmup import WORKER_PRELOAD
+from study.run_libraries import WORKER_PRELOAD
 
 
 class Executor(Protocol):
