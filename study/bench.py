@@ -340,6 +340,20 @@ _STUDY = ["-c", "import sys; from study.cli import app; sys.argv[0] = 'study'; a
 """``python`` arguments that run the ``study`` command."""
 
 
+def _force_step_and_loop(rounds: int = 3) -> tuple[float, float, int]:
+    """The bench's full loop with hardware effects [us per step] (`_loop_cost`), a 2 s force-step
+    trial's wall [s] (`_saved_trial`) and its steps, each the median of ``rounds`` measurements
+    taken in turns, loop then trial: the machine's state changes within seconds (the same loop
+    measured 37 and 53 us a step a few seconds apart), so the trial is compared with loops measured
+    in the same seconds."""
+    loops, walls, steps = [], [], 0
+    for _ in range(rounds):
+        loops.append(_loop_cost(False, 2000, record=True))
+        wall, steps, _, _ = _saved_trial(FORCE_STEP_PROTOCOL, ["protocol.duration_s=2"])
+        walls.append(wall)
+    return float(np.median(loops)), float(np.median(walls)), steps
+
+
 def trial_bench(
     study_wall: bool = False, writing_s: float = 30.0, cold_demo: bool = False
 ) -> list[DesignRow]:
@@ -357,17 +371,13 @@ def trial_bench(
     simulated)."""
     elastic_floor = _floor(False, 1000)
     elastic_floor_cpu = _floor(False, 1000, time.process_time)
-    loop = _loop_cost(False, 2000, record=True)
     one = ["subjects.n=1", "subjects.training_repetitions=0", "protocol.repetitions=1"]
     writing = [*one, f"protocol.duration_s={writing_s:g}"]
     # The first trial of a process loads its kernels from numba's cache (a study's worker does it
     # before its first trial, `study.worker_preload`); the target row is the next one.
     first_wall, first_steps, _, _ = _saved_trial(WRITING_PROTOCOL, writing)
     wall, steps, bytes_per_s, cpu = _saved_trial(WRITING_PROTOCOL, writing)
-    # Median of three, as the loop it is compared with (`_loop_cost`): one 2 s trial is ~0.1 s.
-    force_steps = [_saved_trial(FORCE_STEP_PROTOCOL, ["protocol.duration_s=2"]) for _ in range(3)]
-    fs_steps = force_steps[0][1]
-    fs_wall = float(np.median([w for w, *_ in force_steps]))
+    loop, fs_wall, fs_steps = _force_step_and_loop()
     with tempfile.TemporaryDirectory() as tmp:
         force_step = str(_protocols_dir() / FORCE_STEP_PROTOCOL)
         runs = [
@@ -380,7 +390,7 @@ def trial_bench(
     rows = [
         DesignRow(f"writing trial end to end, {steps} steps, per step (floor: 4 x mj_step + computeAllTerms)",
                   wall / max(steps, 1) * 1e6, elastic_floor, "us", "<= 60 us"),
-        DesignRow("force-step trial end to end, per step, median of 3 (floor: the bench's full loop)",
+        DesignRow("force-step trial end to end, per step (floor: the bench's full loop, in turns with it)",
                   fs_wall / max(fs_steps, 1) * 1e6, loop, "us", "<= 1.3 x"),
         DesignRow("study run of a 1 s force-step trial, wall (floor: python with numpy, mujoco, pin, numba)",
                   float(np.median([w for w, _ in runs])), start_wall, "s", "< 1.5 s"),
