@@ -13,6 +13,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from study.sim.recorder import COLUMNS, series_row
+
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 ByteArray = NDArray[np.uint8]
@@ -73,7 +75,7 @@ class Columns:
 
 
 #: Leading columns of a block row that are the recorder's time series (`Columns`).
-SERIES_COLUMNS = 22
+SERIES_COLUMNS = len(COLUMNS)
 
 
 @njit(cache=True)
@@ -100,25 +102,16 @@ def append_row(
     K: FloatArray,
     reference: FloatArray,
 ) -> None:
-    """Row k of the block (`Columns`) from one step's numbers (R and K are (3, 3))."""
+    """Row k of the block (`Columns`) from one step's numbers (R and K are (3, 3)): the
+    recorder's series and joints (`study.sim.recorder.series_row`), then the rest."""
     row = block[k]
     n = q.shape[0]
-    row[0] = t
-    for i in range(3):
-        row[1 + i] = x[i]
-        row[4 + i] = v[i]
-        row[7 + i] = f[i]
-        row[10 + i] = f_hat[i]
-        row[15 + i] = damping[i]
-        row[18 + i] = mass[i]
-    row[13] = dci
-    row[14] = manipulability
-    row[21] = vibration
-    for i in range(n):
-        row[22 + i] = q[i]
-        row[22 + n + i] = dq[i]
-        row[22 + 2 * n + i] = tau[i]
-    a = 22 + 3 * n
+    c = SERIES_COLUMNS
+    series_row(
+        block, block[:, c : c + n], block[:, c + n : c + 2 * n], block[:, c + 2 * n : c + 3 * n], k, t, x, v,
+        f, f_hat, dci, manipulability, damping, mass, vibration, q, dq, tau,
+    )  # fmt: skip
+    a = c + 3 * n
     for i in range(3):
         row[a + 9 + i] = w[i]
         row[a + 12 + i] = hand[i]

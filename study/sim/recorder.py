@@ -50,7 +50,7 @@ class Recorder:
         k = self.count
         if k >= self.data.shape[0]:
             return
-        _append_row(
+        series_row(
             self.data, self.q, self.dq, self.tau, k, t_s, x, v, f_applied, out.force_estimate_n,
             out.dci, out.manipulability, out.damping_ns_per_m, out.mass_kg, vibration_index, q, dq,
             command,
@@ -66,14 +66,15 @@ class Recorder:
 
 
 @njit(cache=True)
-def _append_row(
+def series_row(
     data: FloatArray, q_log: FloatArray, dq_log: FloatArray, tau_log: FloatArray, k: int,
     t_s: float, x: FloatArray, v: FloatArray, f: FloatArray, f_hat: FloatArray, dci: float,
     manipulability: float, damping: FloatArray, mass: FloatArray, vibration: float,
     q: FloatArray, dq: FloatArray, tau: FloatArray,
 ) -> None:  # fmt: skip
-    """Row k of `COLUMNS` and of the joint logs, in place (the dozen numpy slice assignments
-    this replaces cost a few microseconds per step)."""
+    """Row k of `COLUMNS` (the first ``len(COLUMNS)`` entries of ``data[k]``) and of the joint
+    logs, in place (the dozen numpy slice assignments this replaces cost a few microseconds per
+    step). The trial log's block rows begin with the same columns (`study.logs.blocks.append_row`)."""
     row = data[k]
     row[0] = t_s
     for i in range(3):
