@@ -10,6 +10,7 @@ are documented in ``docs/log-format.md``.
 
 from __future__ import annotations
 
+import functools
 import struct
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -89,6 +90,83 @@ def _header(frame_id: str, sec: int, nanosec: int) -> dict[str, Any]:
 
 def _xyz(v: Sequence[float]) -> dict[str, float]:
     return {"x": v[0], "y": v[1], "z": v[2]}
+
+
+@functools.lru_cache(maxsize=256)
+def _message_template(topic: Topic, names: tuple[str, ...], law: str) -> MessageTemplate:
+    """The byte template of one per-step topic's message for these joint names and control law
+    (built once per process: the ``mcap_ros2`` encoding of a marked message, ~0.25 ms each)."""
+    n = len(names)
+    builders = {
+        JOINT_STATES.name: (
+            3 * n,
+            lambda v, s, ns: {
+                "header": _header(JOINT_STATES.frame_id, s, ns),
+                "name": names,
+                "position": v[:n],
+                "velocity": v[n : 2 * n],
+                "effort": v[2 * n :],
+            },
+        ),
+        TOOL_POSE.name: (
+            7,
+            lambda v, s, ns: {
+                "header": _header(TOOL_POSE.frame_id, s, ns),
+                "pose": {
+                    "position": _xyz(v[:3]),
+                    "orientation": {"x": v[3], "y": v[4], "z": v[5], "w": v[6]},
+                },
+            },
+        ),
+        TOOL_TWIST.name: (
+            6,
+            lambda v, s, ns: {
+                "header": _header(TOOL_TWIST.frame_id, s, ns),
+                "twist": {"linear": _xyz(v[:3]), "angular": _xyz(v[3:])},
+            },
+        ),
+        WRENCH_APPLIED.name: (
+            3,
+            lambda v, s, ns: {
+                "header": _header(WRENCH_APPLIED.frame_id, s, ns),
+                "wrench": {"force": _xyz(v), "torque": _xyz([0.0, 0.0, 0.0])},
+            },
+        ),
+        WRENCH_ESTIMATED.name: (
+            3,
+            lambda v, s, ns: {
+                "header": _header(WRENCH_ESTIMATED.frame_id, s, ns),
+                "wrench": {"force": _xyz(v), "torque": _xyz([0.0, 0.0, 0.0])},
+            },
+        ),
+        CONTROLLER_STATE.name: (
+            9,
+            lambda v, s, ns: {
+                "header": _header(CONTROLLER_STATE.frame_id, s, ns),
+                "law": law,
+                "damping": v[:3],
+                "mass": v[3:6],
+                "dci": v[6],
+                "manipulability": v[7],
+                "vibration_index": v[8],
+            },
+        ),
+        SUBJECT_STATE.name: (
+            13,
+            lambda v, s, ns: {
+                "header": _header(SUBJECT_STATE.frame_id, s, ns),
+                "hand_target": _xyz(v[:3]),
+                "sigma": v[3],
+                "stiffness": v[4:],
+            },
+        ),
+        TASK_REFERENCE.name: (
+            3,
+            lambda v, s, ns: {"header": _header(TASK_REFERENCE.frame_id, s, ns), "point": _xyz(v)},
+        ),
+    }
+    n_slots, build = builders[topic.name]
+    return MessageTemplate(topic.type, schema_text(topic.type), n_slots, build)
 
 
 class TrialLogWriter:
@@ -181,75 +259,6 @@ class TrialLogWriter:
 
     # -- templates -------------------------------------------------------------------------
     def _build_templates(self) -> None:
-        names, n = self.joint_names, self.n
-        builders = {
-            JOINT_STATES.name: (
-                3 * n,
-                lambda v, s, ns: {
-                    "header": _header(JOINT_STATES.frame_id, s, ns),
-                    "name": names,
-                    "position": v[:n],
-                    "velocity": v[n : 2 * n],
-                    "effort": v[2 * n :],
-                },
-            ),
-            TOOL_POSE.name: (
-                7,
-                lambda v, s, ns: {
-                    "header": _header(TOOL_POSE.frame_id, s, ns),
-                    "pose": {
-                        "position": _xyz(v[:3]),
-                        "orientation": {"x": v[3], "y": v[4], "z": v[5], "w": v[6]},
-                    },
-                },
-            ),
-            TOOL_TWIST.name: (
-                6,
-                lambda v, s, ns: {
-                    "header": _header(TOOL_TWIST.frame_id, s, ns),
-                    "twist": {"linear": _xyz(v[:3]), "angular": _xyz(v[3:])},
-                },
-            ),
-            WRENCH_APPLIED.name: (
-                3,
-                lambda v, s, ns: {
-                    "header": _header(WRENCH_APPLIED.frame_id, s, ns),
-                    "wrench": {"force": _xyz(v), "torque": _xyz([0.0, 0.0, 0.0])},
-                },
-            ),
-            WRENCH_ESTIMATED.name: (
-                3,
-                lambda v, s, ns: {
-                    "header": _header(WRENCH_ESTIMATED.frame_id, s, ns),
-                    "wrench": {"force": _xyz(v), "torque": _xyz([0.0, 0.0, 0.0])},
-                },
-            ),
-            CONTROLLER_STATE.name: (
-                9,
-                lambda v, s, ns: {
-                    "header": _header(CONTROLLER_STATE.frame_id, s, ns),
-                    "law": self._law,
-                    "damping": v[:3],
-                    "mass": v[3:6],
-                    "dci": v[6],
-                    "manipulability": v[7],
-                    "vibration_index": v[8],
-                },
-            ),
-            SUBJECT_STATE.name: (
-                13,
-                lambda v, s, ns: {
-                    "header": _header(SUBJECT_STATE.frame_id, s, ns),
-                    "hand_target": _xyz(v[:3]),
-                    "sigma": v[3],
-                    "stiffness": v[4:],
-                },
-            ),
-            TASK_REFERENCE.name: (
-                3,
-                lambda v, s, ns: {"header": _header(TASK_REFERENCE.frame_id, s, ns), "point": _xyz(v)},
-            ),
-        }
         sources = {
             JOINT_STATES.name: ("q", "dq", "tau"),
             TOOL_POSE.name: ("x", "quaternion"),
@@ -260,12 +269,10 @@ class TrialLogWriter:
             SUBJECT_STATE.name: ("hand_target", "sigma", "stiffness"),
             TASK_REFERENCE.name: ("reference",),
         }
-        self.templates: dict[str, MessageTemplate] = {}
-        for topic in self._step_topics:
-            n_slots, build = builders[topic.name]
-            self.templates[topic.name] = MessageTemplate(
-                topic.type, self._schemas[topic.type], n_slots, build
-            )
+        names = tuple(self.joint_names)
+        self.templates: dict[str, MessageTemplate] = {
+            topic.name: _message_template(topic, names, self._law) for topic in self._step_topics
+        }
         self._fast = self._layout(self._fast_topics, sources)
         self._slow = self._layout(self._slow_topics, sources)
         self._change = self._layout(self._change_topics, sources)
