@@ -236,7 +236,7 @@ def _run(
     except (ProtocolError, RunError, SubjectError) as exc:
         _fail(str(exc))
         raise  # unreachable: _fail exits
-    if total < 2:  # run here, without a pool (study.runner.run_protocol)
+    if total < 2 and jobs > 1:  # run here, without the pool (study.runner.run_protocol)
         _stop_trial_pool()
     _refuse_shadowed(proto, overrides)
     shown = RunProgress(proto.meta.name, sys.stderr)
