@@ -8,17 +8,9 @@ records, then on `finish` the summary (schemas, channels, statistics, chunk and 
 indexes, summary offsets) and the footer with its CRC. Every other record is serialised by the
 ``mcap`` package's own record classes.
 
-Chunks are compressed (zstd), checksummed (crc32) and written by one background thread, in
-the order they were added, so a single-process run overlaps that work with its next steps
-(python-zstandard, zlib and the unbuffered file write release the GIL on large buffers). At most
-`CHUNKS_IN_FLIGHT` chunks wait for it; an error of the thread (a full disk, ...) is raised, as
-the same exception, by the next `add_chunk` or by whatever writes next (`add_metadata`,
-`finish`), and the thread writes nothing after it.
-
 Crash safety: the file is unbuffered; each chunk, with its message indexes, reaches the
 operating system in one write as soon as it is complete, so a killed process leaves the header,
-the schemas, the channels, the ``trial`` metadata and every finished chunk (the chunks still in
-flight are lost with the process, as the block being filled is).
+the schemas, the channels, the ``trial`` metadata and every finished chunk.
 """
 
 from __future__ import annotations
@@ -27,8 +19,7 @@ import contextlib
 import os
 import struct
 import zlib
-from collections import defaultdict, deque
-from concurrent.futures import Future, ThreadPoolExecutor
+from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
@@ -56,11 +47,6 @@ from study.logs.exceptions import LogWriteError
 MAGIC = bytes([0x89, ord("M"), ord("C"), ord("A"), ord("P"), ord("0"), 0x0D, 0x0A])
 _RECORD_HEADER = struct.Struct("<BQ")
 _MESSAGE_INDEX_HEADER = struct.Struct("<BQHI")
-ChunkIndexes = dict[int, tuple[NDArray[np.int64], NDArray[np.int64]]]
-
-CHUNKS_IN_FLIGHT = 2
-"""Chunks handed to the background writer and not yet written, at most (their records stay in
-memory until written: ~2 x 256 kB at the default chunk size)."""
 
 
 def _encode(*records: McapRecord) -> bytes:
@@ -111,9 +97,6 @@ class McapFile:
         self._start_ns: int | None = None
         self._end_ns = 0
         self._compressor = zstandard.ZstdCompressor(level=compression_level) if compression_level else None
-        self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mcap-chunks")
-        self._in_flight: deque[Future[None]] = deque()
-        self._failed = False  # the worker raised: it writes nothing more
         self.closed = False
         self._write(MAGIC + _encode(Header(profile=profile, library=library)))
 
@@ -123,21 +106,13 @@ class McapFile:
         self._file.write(data)
         self._offset += len(data)
 
-    def _wait(self, in_flight: int) -> None:
-        """Wait until at most ``in_flight`` chunks are left to the worker; raises the worker's
-        exception (the one its write raised) for the first chunk that failed."""
-        while len(self._in_flight) > in_flight:
-            self._in_flight.popleft().result()
-
     def add_schema(self, name: str, encoding: str, data: bytes) -> int:
-        self._wait(0)
         schema = Schema(id=len(self._schemas) + 1, name=name, encoding=encoding, data=data)
         self._schemas.append(schema)
         self._write(_encode(schema))
         return schema.id
 
     def add_channel(self, topic: str, message_encoding: str, schema_id: int, metadata: dict[str, str]) -> int:
-        self._wait(0)
         channel = Channel(
             id=len(self._channels) + 1,
             topic=topic,
@@ -150,37 +125,21 @@ class McapFile:
         return channel.id
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
-        self._wait(0)
         record = _encode(Metadata(name=name, metadata=data))
         self._metadata_indexes.append(MetadataIndex(offset=self._offset, length=len(record), name=name))
         self._write(record)
 
-    def add_chunk(self, records: bytes, index: ChunkIndexes) -> None:
-        """Hand one chunk and (if ``message_indexes``) its message indexes to the background
-        writer, after waiting until fewer than `CHUNKS_IN_FLIGHT` are left to it.
+    def add_chunk(
+        self,
+        records: bytes,
+        index: dict[int, tuple[NDArray[np.int64], NDArray[np.int64]]],
+    ) -> None:
+        """Write one chunk and (if ``message_indexes``) its message indexes.
 
         Args:
-            records: The chunk's Message records, back to back (not modified afterwards).
+            records: The chunk's Message records, back to back.
             index: Per channel id, the log times [ns] and offsets in ``records`` of its messages.
-
-        Raises the exception of an earlier chunk's write, if one failed.
         """
-        if self.closed:
-            raise LogWriteError(f"{self.path} is closed")
-        self._wait(CHUNKS_IN_FLIGHT - 1)
-        self._in_flight.append(self._worker.submit(self._write_chunk, records, index))
-
-    def _write_chunk(self, records: bytes, index: ChunkIndexes) -> None:
-        """Compress, checksum and write one chunk and its message indexes (the worker's part)."""
-        if self._failed:
-            return
-        try:
-            self._write_chunk_now(records, index)
-        except BaseException:
-            self._failed = True
-            raise
-
-    def _write_chunk_now(self, records: bytes, index: ChunkIndexes) -> None:
         index = {ch: (t, off) for ch, (t, off) in index.items() if len(t)}
         if not index:
             return
@@ -229,7 +188,6 @@ class McapFile:
 
     def finish(self) -> None:
         """Write the data end, the summary and the footer, and close the file."""
-        self._wait(0)
         self._write(_encode(DataEnd(data_section_crc=0)))
         summary_start = self._offset
         groups: list[tuple[Opcode, list[McapRecord]]] = [
@@ -277,17 +235,11 @@ class McapFile:
         )
 
     def abort(self) -> None:
-        """Close without a summary (the file stays readable up to its last chunk), once the
-        chunks in flight are written; raises the exception of one that failed, if not yet raised."""
-        if self.closed:
-            return
-        try:
-            self._wait(0)
-        finally:
+        """Close without a summary (the file stays readable up to its last chunk)."""
+        if not self.closed:
             self._close()
 
     def _close(self) -> None:
-        self._worker.shutdown(wait=True)  # nothing is written after the file is closed
         with contextlib.suppress(OSError):  # e.g. a pipe
             os.fsync(self._file.fileno())
         self._file.close()
