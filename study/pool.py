@@ -201,14 +201,12 @@ def run_in_pool(
     each item as it is handed out. An exception raised by ``fn`` is re-raised here; the death of
     a worker is not: each item it took with it yields a `Retrying` notice, is run once more,
     alone, and gives its result or `WorkerDied`. The modules ``preload`` (by default the module
-    that defines ``fn``), and those ``warm`` names in a ``preload`` attribute
-    (`study.warmup.PoolWarmUp`), are imported once, by the fork server (a fork server already
-    running, `start_fork_server`, keeps its own). Each worker runs ``warm`` (if given) before its
-    first item.
+    that defines ``fn``) are imported once, by the fork server (a fork server already running,
+    `start_fork_server`, keeps its own). Each worker runs ``warm`` (if given) before its first
+    item.
     """
     if preload is None:
         preload = (fn.__module__,) if getattr(fn, "__module__", "__main__") != "__main__" else ()
-    preload = (*preload, *getattr(warm, "preload", ()))
     it = iter(items)
     retry: deque[Any] = deque()
     flying: dict[Future[Any], tuple[Any, bool]] = {}  # future -> (item, is a retry)

@@ -599,7 +599,8 @@ def run_protocol(
     rows: dict[str, dict[str, object]] = {}
     work = [(s, str(trials_dir), rerun) for s in specs]
     if jobs > 1 and len(specs) > 1:  # the workers share out numba's compiling (study.warmup)
-        done = run_in_pool(_run_and_save, work, jobs, warm=pool_warm_up(specs), preload=TRIAL_POOL_PRELOAD)
+        warm = pool_warm_up(specs)
+        done = run_in_pool(_run_and_save, work, jobs, warm=warm, preload=(*TRIAL_POOL_PRELOAD, *warm.preload))
     else:
         done = _inline(work)
     try:

@@ -292,8 +292,8 @@ def load_cached(kernels: Iterable[KernelHint] | None = None) -> list[KernelHint]
 @dataclass(frozen=True)
 class PoolWarmUp:
     """What each pool worker of a run runs before its first trial (picklable): `warm_up` of
-    ``kernels``; and ``preload``, the modules the pool's fork server imports once for all its
-    workers (`study.pool.run_in_pool`).
+    ``kernels``; and ``preload``, the modules the pool's fork server is to import once for all
+    its workers (the runner passes them to `study.pool.run_in_pool`).
 
     ``preload`` names the trials' task modules and the modules of the hinted kernels (the
     controller, the subject model, the log writer): `study.runner` imports them only when a

@@ -124,7 +124,7 @@ def test_the_fork_server_preloads_the_modules_the_warm_up_names(preload: tuple[s
         f"import sys\nsys.path.insert(0, {str(Path(__file__).parent)!r})\n"
         "from test_pool import _loaded_in_worker\nfrom study.pool import run_in_pool\n"
         f"from study.warmup import PoolWarmUp\nwarm = PoolWarmUp((), {preload!r})\n"
-        "print(list(run_in_pool(_loaded_in_worker, ['colorsys'], jobs=1, warm=warm)))\n"
+        "print(list(run_in_pool(_loaded_in_worker, ['colorsys'], jobs=1, warm=warm, preload=warm.preload)))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip().splitlines()[-1] == repr([("colorsys", bool(preload))])
