@@ -181,10 +181,12 @@ def run(
         _load_run_libraries()
         _run_study(protocol, jobs, executor, scheduler)
         return
-    _start_trial_pool(jobs)
+    _check_out_folder(out)  # the cheap refusals come before the fork server starts
+    _start_trial_pool(jobs if protocol.is_file() else 1)
     _load_run_libraries()
     table = _run(protocol, out, list(set_ or []), jobs, seed, cohort, rerun)
-    typer.echo(f"wrote {out}/results.csv ({len(table)} trials) and {out}/trials/")
+    trials = f"{len(table)} trial{'' if len(table) == 1 else 's'}"
+    typer.echo(f"wrote {out}/results.csv ({trials}) and {out}/trials/")
     _echo_summary(table)
     if (table["status"] == "failed").any():
         raise typer.Exit(1)
